@@ -1,0 +1,64 @@
+"""The in-memory outcome of one run; `sphcore.io` turns it into the netCDF contract."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+STOP_REASONS = ("converged", "t_max", "diverged", "first_step_only")
+
+
+@dataclasses.dataclass
+class RunResult:
+    """Everything a run measured (SPEC section 6). Arrays are float64.
+
+    x2: fluid node / layer positions; t: snapshot times (first, requested, last);
+    u, lap: (len(t), len(x2)) velocity and mu*<Lap u>; u_std: row std (2D) or None;
+    t_wall, u_wall, lap_wall (+ _top): wall time series; scalars as in SPEC 8.
+    """
+
+    params: object  # RunParams
+    x2: np.ndarray
+    t: np.ndarray
+    u: np.ndarray
+    lap: np.ndarray
+    u_exact: np.ndarray
+    t_wall: np.ndarray
+    u_wall: np.ndarray
+    lap_wall: np.ndarray
+    u_wall_top: np.ndarray
+    lap_wall_top: np.ndarray
+    slip_bottom: float
+    slip_top: float
+    residual: float
+    steps: int
+    dt: float
+    dt_bound: str
+    stop_reason: str
+    wall_time_s: float
+    gradp: float  # the scene's gradient actually used (couette: 0)
+    u_std: np.ndarray | None = None
+    pairs: int = 0
+    peak_memory_mb: float = 0.0
+    extra_attrs: dict = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.stop_reason not in STOP_REASONS:
+            raise ValueError(f"stop_reason {self.stop_reason!r} not in {STOP_REASONS}")
+
+    @property
+    def slip(self) -> float:
+        return 0.5 * (self.slip_bottom + self.slip_top)
+
+    @property
+    def err(self) -> np.ndarray:
+        return self.u[-1] - self.u_exact
+
+    @property
+    def err_max(self) -> float:
+        return float(np.max(np.abs(self.err)))
+
+    @property
+    def err_l2(self) -> float:
+        """Discrete L2 norm over the fluid: sqrt(mean((u - u*)^2))."""
+        return float(np.sqrt(np.mean(self.err ** 2)))
