@@ -14,6 +14,8 @@ import dataclasses
 
 import numpy as np
 
+from . import theory
+
 
 @dataclasses.dataclass(frozen=True)
 class Scene:
@@ -30,26 +32,19 @@ class Scene:
         return self.mu / self.rho
 
     def u_exact(self, x2):
-        """Exact steady profile: Poiseuille parabola plus the Couette line."""
+        """Exact steady profile: the Poiseuille parabola (eq. 16) plus the Couette line."""
         x2 = np.asarray(x2, dtype=float)
-        return -self.gradp / (2.0 * self.mu) * x2 * (1.0 - x2) + self.u_bottom + (self.u_top - self.u_bottom) * x2
+        return theory.poiseuille(x2, self.gradp, self.mu) + self.u_bottom + (self.u_top - self.u_bottom) * x2
 
     def u_initial(self, x2):
         x2 = np.asarray(x2, dtype=float)
         return np.zeros_like(x2) if self.start_from_rest else self.u_exact(x2)
 
-    def u_transient(self, x2, t, n_terms: int = 2001):
-        """Start-up from rest (Morris, Fox & Zhu 1997):
-        u(x2,t) = u* - sum_{n odd} 4 F/(nu pi^3 n^3) sin(n pi x2) exp(-n^2 pi^2 nu t),
-        F = -gradP/rho. Valid for the walls at rest (poiseuille_startup)."""
+    def u_transient(self, x2, t):
+        """The exact start-up profile at time t (walls at rest, `theory.startup_series`)."""
         if self.u_bottom or self.u_top:
             raise ValueError("the start-up series assumes both walls at rest")
-        x2 = np.asarray(x2, dtype=float)
-        force = -self.gradp / self.rho
-        n = np.arange(1, n_terms + 1, 2)[:, None]
-        series = (4.0 * force / (self.nu * np.pi ** 3 * n ** 3) * np.sin(n * np.pi * x2[None, :])
-                  * np.exp(-(n ** 2) * np.pi ** 2 * self.nu * t))
-        return self.u_exact(x2) - series.sum(axis=0)
+        return theory.startup_series(x2, t, self.gradp, self.mu, self.rho)
 
 
 def from_params(p) -> Scene:

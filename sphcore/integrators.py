@@ -1,0 +1,156 @@
+r"""Time integrators, registered by name (SPEC section 5).
+
+=========  ==================  =================================================
+name       schemes             what it does
+=========  ==================  =================================================
+euler      continuous,         explicit Euler on rho du/dt = mu <Lap u> - gradP
+           eulerian            (the paper's sec. V and VI), stopping rule eq. (18)
+steady     continuous,         the stationary state by one sparse LU solve of
+           eulerian            mu (A u + c) = gradP
+leapfrog   lagrangian          kick-drift-kick (the paper's sec. VII)
+=========  ==================  =================================================
+
+The Euler loop keeps the wall time series decimated to at most ~2000 points
+while always keeping steps 0..10 and the last (SPEC section 6): it stores every
+`stride`-th step in a fixed buffer and halves the buffer (doubling the stride)
+when it fills.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .schemes.linear import band_matvec
+
+REGISTRY = {
+    "euler": ("continuous", "eulerian"),
+    "steady": ("continuous", "eulerian"),
+    "leapfrog": ("lagrangian",),
+}
+DEFAULTS = {"continuous": "euler", "eulerian": "euler", "lagrangian": "leapfrog"}
+
+STOP_CODES = ("converged", "t_max", "diverged", "first_step_only")
+HEAD = 11  # steps 0..10 always kept
+TAIL = 1024  # decimated buffer length (series <= HEAD + 2 TAIL + 1 points)
+
+
+def default_for(scheme: str) -> str:
+    return DEFAULTS.get(scheme, "euler")
+
+
+def available_for(scheme: str) -> tuple:
+    return tuple(name for name, schemes in REGISTRY.items() if scheme in schemes)
+
+
+@numba.njit(cache=True)
+def _record(k, t, uw_b, lw_b, uw_t, lw_t, head, tail, n_tail, stride):
+    """Store step k in the head (k <= 10) or, every stride-th step, in the tail."""
+    if k < HEAD:
+        head[k, 0] = t
+        head[k, 1] = uw_b
+        head[k, 2] = lw_b
+        head[k, 3] = uw_t
+        head[k, 4] = lw_t
+        return n_tail, stride
+    if (k - HEAD) % stride != 0:
+        return n_tail, stride
+    if n_tail == tail.shape[0]:  # compact: keep every other entry, double the stride
+        half = n_tail // 2
+        for i in range(half):
+            tail[i, :] = tail[2 * i, :]
+        n_tail = half
+        stride *= 2
+        if (k - HEAD) % stride != 0:
+            return n_tail, stride
+    tail[n_tail, 0] = t
+    tail[n_tail, 1] = uw_b
+    tail[n_tail, 2] = lw_b
+    tail[n_tail, 3] = uw_t
+    tail[n_tail, 4] = lw_t
+    return n_tail + 1, stride
+
+
+@numba.njit(cache=True)
+def euler_loop(band, c, u0, dt, mu, rho, gradp, tol, t_max, growth_bound, first_step_only,
+               wb_idx, wb_w, wt_idx, wt_w, lap_b, lap_t, snap_steps):
+    """Explicit Euler u^{k+1} = u^k + dt/rho (mu (A u^k + c) - gradP) with the stopping rule.
+
+    Stops when k >= 1 and max_i |mu <Lap u>_i - gradP| <= tol (converged), when
+    t >= t_max, after one step if first_step_only, or before accepting a state
+    that is non-finite or exceeds growth_bound (diverged; the last finite state
+    is kept). Returns u, lap (= mu <Lap u>), steps, stop code, residual,
+    snapshots, and the recorded wall series (head, tail, n_tail, last).
+    """
+    n = u0.shape[0]
+    u = u0.copy()
+    head = np.zeros((HEAD, 5))
+    tail = np.zeros((TAIL, 5))
+    last = np.zeros(5)
+    snaps = np.zeros((snap_steps.shape[0], n))
+    n_tail = 0
+    stride = 1
+    k = 0
+    code = 0
+    max_steps = int(np.ceil(t_max / dt - 1e-9))
+    while True:
+        lap = mu * (band_matvec(band, u) + c)
+        res = 0.0
+        for i in range(n):
+            r = abs(lap[i] - gradp)
+            if r > res:
+                res = r
+        t = k * dt
+        uw_b = 0.0
+        for i in range(wb_idx.shape[0]):
+            uw_b += wb_w[i] * u[wb_idx[i]]
+        uw_t = 0.0
+        for i in range(wt_idx.shape[0]):
+            uw_t += wt_w[i] * u[wt_idx[i]]
+        n_tail, stride = _record(k, t, uw_b, lap[lap_b], uw_t, lap[lap_t], head, tail, n_tail, stride)
+        last[0] = t
+        last[1] = uw_b
+        last[2] = lap[lap_b]
+        last[3] = uw_t
+        last[4] = lap[lap_t]
+        for s in range(snap_steps.shape[0]):
+            if snap_steps[s] == k:
+                snaps[s, :] = u
+        if k >= 1 and res <= tol:
+            code = 0
+            break
+        if first_step_only and k == 1:
+            code = 3
+            break
+        if k >= max_steps:
+            code = 1
+            break
+        u_new = u + (dt / rho) * (lap - gradp)
+        bad = False
+        for i in range(n):
+            if not np.isfinite(u_new[i]) or abs(u_new[i]) > growth_bound:
+                bad = True
+                break
+        if bad:
+            code = 2
+            break
+        u = u_new
+        k += 1
+    return u, lap, k, code, res, snaps, head, tail, n_tail, last
+
+
+def series_from(head, tail, n_tail, last, steps):
+    """Concatenate the recorded wall series: steps 0..10, the decimated tail, the last step."""
+    rows = [head[:min(steps + 1, HEAD)], tail[:n_tail]]
+    if steps >= HEAD and (n_tail == 0 or tail[n_tail - 1, 0] != last[0]):
+        rows.append(last[None, :])
+    return np.concatenate(rows)
+
+
+def warm_up():
+    """Compile (or load from cache) the jitted loop on a 4-unknown problem, outside any timing."""
+    band = np.zeros((4, 3))
+    band[:, 1] = -1.0
+    i0 = np.array([0], dtype=np.int64)
+    w0 = np.array([1.0])
+    euler_loop(band, np.zeros(4), np.zeros(4), 0.1, 1.0, 1.0, 0.0, 1e-3, 0.2, 1e6, False,
+               i0, w0, i0, w0, 0, 3, np.zeros(0, dtype=np.int64))

@@ -1,0 +1,177 @@
+r"""The `continuous` scheme: the paper's sec. V, the SPH integrals done by quadrature.
+
+Unknowns live on nodes x_k = k dq, k = 0..N, *including the two wall nodes*
+(their velocity is the "velocity at the boundary" of Fig. 7 and 13); dq = 1/N
+with N = round(hdx/h). The Laplacian of eq. (3), reduced to 1D with the exact
+marginal f1 of the kernel's F,
+
+.. math::
+
+    \langle\Delta u\rangle(x_a) = \frac{2}{h^2}\int f_1\!\left(\frac{x-x_a}{h}\right)
+        \frac{1}{h}\,[\bar u(x) - u_a]\,dx ,
+
+is integrated with Gauss-Legendre panels split at every node, at both walls
+and at the support edge (where f1 vanishes like sqrt(R - |y|) for d >= 2, so
+the edge panels use y = R - t^2). Between nodes u is the piecewise cubic
+Lagrange interpolant of the four nearest nodes, so for u = U_B + x^p, p <= 3,
+the only error left is rounding: the kernel error dominates (tests check it
+against eq. (10)-(12) to 1e-10).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .linear import ColumnOperator, RowBuilder, assemble
+
+N_GAUSS = 12
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(N_GAUSS)
+
+#: one-sided derivative at node 0 of the cubic through nodes 0..3 (unit spacing)
+_D0 = np.array([-11.0 / 6.0, 3.0, -1.5, 1.0 / 3.0])
+
+
+def panel_points(breaks: np.ndarray, edge_lo: float | None, edge_hi: float | None):
+    """Gauss-Legendre points and weights on consecutive panels [breaks[i], breaks[i+1]].
+
+    A panel that ends at the support edge (edge_lo / edge_hi, None if smooth)
+    is mapped by s = edge -/+ t^2 so the sqrt(edge - s) behaviour becomes smooth.
+    """
+    s_all, w_all = [], []
+    for lo, hi in zip(breaks[:-1], breaks[1:]):
+        if hi - lo <= 0.0:
+            continue
+        if edge_hi is not None and hi == edge_hi:
+            T = math.sqrt(hi - lo)
+            t = 0.5 * T * (_GL_X + 1.0)
+            s_all.append(hi - t * t)
+            w_all.append(0.5 * T * _GL_W * 2.0 * t)
+        elif edge_lo is not None and lo == edge_lo:
+            T = math.sqrt(hi - lo)
+            t = 0.5 * T * (_GL_X + 1.0)
+            s_all.append(lo + t * t)
+            w_all.append(0.5 * T * _GL_W * 2.0 * t)
+        else:
+            s_all.append(0.5 * (hi - lo) * _GL_X + 0.5 * (hi + lo))
+            w_all.append(0.5 * (hi - lo) * _GL_W)
+    return np.concatenate(s_all), np.concatenate(w_all)
+
+
+class ContinuousGrid:
+    """Nodes, cubic interpolation and kernel quadrature for one (h, hdx)."""
+
+    def __init__(self, h: float, n_cells: int, kernel):
+        self.h = h
+        self.N = n_cells
+        self.dq = 1.0 / n_cells
+        self.hdx = h / self.dq
+        self.kernel = kernel
+        self.rho = kernel.support * self.hdx  # support radius in node units
+        self.x = np.arange(n_cells + 1) * self.dq
+
+    def interp(self, xn: np.ndarray):
+        """Cubic Lagrange interpolation rows at positions xn (node units, in [0, N]).
+
+        Returns (idx, coef) of shape (len(xn), 4): u(xn) = sum coef * u[idx].
+        """
+        N = self.N
+        k = np.clip(np.floor(xn).astype(np.int64), 0, N - 1)
+        j0 = np.clip(k - 1, 0, N - 3)
+        tau = xn - j0
+        coef = np.empty((len(xn), 4))
+        for i in range(4):
+            c = np.ones_like(tau)
+            for j in range(4):
+                if j != i:
+                    c *= (tau - j) / (i - j)
+            coef[:, i] = c
+        return j0[:, None] + np.arange(4)[None, :], coef
+
+    def points(self, center: float, extra_breaks=()):
+        """Quadrature of the kernel support around `center` (node units).
+
+        Returns positions xn (node units), s = xn - center, and the weights
+        w = omega * f1(s/hdx)/hdx of int f1((x-x_c)/h) dx/h.
+        """
+        r = self.rho
+        inner = np.arange(math.floor(center - r) + 1, math.ceil(center + r))
+        inner = inner[(inner > center - r) & (inner < center + r)]
+        extra = [b for b in extra_breaks if center - r < b < center + r]
+        breaks = np.unique(np.concatenate([[center - r], inner, extra, [center + r]]).astype(float))
+        sqrt_edge = self.kernel.dim >= 2
+        xn, om = panel_points(breaks, center - r if sqrt_edge else None, center + r if sqrt_edge else None)
+        s = xn - center
+        return xn, s, om * self.kernel.f1(s / self.hdx) / self.hdx, om
+
+    def shepard_rows(self, xn_wall: np.ndarray):
+        """Shepard average of the fluid field at wall positions: int_fluid W u / int_fluid W.
+
+        Returns (idx, coef) of shape (len(xn_wall), M) (cubic interpolation
+        folded in); positions are cached by value since many targets share them.
+        """
+        M = 4 * (int(math.ceil(2 * self.rho)) + 8)
+        idx_all = np.zeros((len(xn_wall), M), dtype=np.int64)
+        coef_all = np.zeros((len(xn_wall), M))
+        for g, c in enumerate(xn_wall):
+            xn, s, _, om = self.points(c)
+            fluid = (xn >= 0.0) & (xn <= self.N)
+            ww = om[fluid] * self.kernel.w1(s[fluid] / self.hdx)
+            idx, coef = self.interp(xn[fluid])
+            cols = idx.ravel()
+            vals = (ww[:, None] * coef).ravel() / ww.sum()
+            uniq, inv = np.unique(cols, return_inverse=True)
+            acc = np.zeros(len(uniq))
+            np.add.at(acc, inv, vals)
+            idx_all[g, :len(uniq)] = uniq
+            coef_all[g, :len(uniq)] = acc
+        return idx_all, coef_all
+
+
+def build(p, kernel, ext, scene) -> ColumnOperator:
+    """Assemble <Lap u> = A u + c for the continuous scheme (wall nodes included)."""
+    grid = ContinuousGrid(p.h, p.n_cells, kernel)
+    N, dq, h = grid.N, grid.dq, p.h
+    n = N + 1
+    pref = 2.0 / h ** 2
+    r = grid.rho
+    K = min(n - 1, int(math.ceil(r)) + 3)
+
+    def row(a: int) -> RowBuilder:
+        rb = RowBuilder(a)
+        extra = []
+        if ext.takeda and math.isfinite(ext.beta_max):  # kink of the clamp
+            extra = [-(ext.beta_max - 1.0) * a, N + (ext.beta_max - 1.0) * (N - a)]
+        xn, s, w, om = grid.points(float(a), extra)
+        w = pref * w
+        fluid = (xn >= 0.0) & (xn <= N)
+        idx, coef = grid.interp(xn[fluid])
+        rb.add_fluid(w[fluid], idx, coef)
+        for side, sel in (("bottom", xn < 0.0), ("top", xn > N)):
+            if not sel.any():
+                continue
+            if side == "bottom":
+                d_b, d_a, U_B = -xn[sel] * dq, a * dq, scene.u_bottom
+                mirror_pos, slope_idx = -xn[sel], np.arange(1, 4)
+            else:
+                d_b, d_a, U_B = (xn[sel] - N) * dq, (N - a) * dq, scene.u_top
+                mirror_pos, slope_idx = 2 * N - xn[sel], N - np.arange(1, 4)
+            if ext.singular_at_wall and d_a == 0.0:
+                rb.add_singular_takeda(w[sel], d_b, U_B, slope_idx, _D0[1:] / dq, _D0[0] / dq)
+                continue
+            mirror = grid.interp(mirror_pos) if ext.k_mirror else None
+            shepard = grid.shepard_rows(xn[sel]) if ext.k_shepard else None
+            rb.add_wall(w[sel], ext, d_a, d_b, U_B, mirror, shepard)
+        if ext.renormalise:
+            gamma = float(np.sum(om[fluid] * kernel.w1(s[fluid] / grid.hdx))) / grid.hdx
+            rb.scale(1.0 / gamma)
+        return rb
+
+    first_interior = int(math.ceil(r)) + 1
+    interior = np.arange(first_interior, N - first_interior + 1)
+    near = [a for a in range(n) if a < first_interior or a > N - first_interior]
+    near_rows = [row(a) for a in near]
+    interior_row = row(int(interior[len(interior) // 2])) if len(interior) else None
+    band, c = assemble(n, K, near_rows, interior_row, interior)
+    return ColumnOperator(x2=grid.x, band=band, c=c, wall_bottom=(np.array([0]), np.array([1.0])),
+                          wall_top=(np.array([N]), np.array([1.0])), lap_bottom=0, lap_top=N)

@@ -1,0 +1,120 @@
+r"""The paper's closed forms, in terms of the moments of the kernel actually used.
+
+All boundary values are for the wall at x_d = 0 with the fluid above it; h is
+the smoothing length and ``m = kernels.moments(kernel)``. With the
+untruncated Gaussian, K_p = (p-1) C_{p-2}/2, which turns the K_p forms
+below into the paper's printed C_{p-2} forms; the truncated kernel breaks that
+identity by ~1e-4 (`kernels.Moments`), so we keep K_p.
+
+Boundary Laplacian of u = U_B + x^p (sec. III):
+
+- eq. (10) U0M: 2 M1/h (p = 1), 2 h^{p-2} K_p (p >= 2)  [paper: 1 for p=2, h^{p-2}(p-1)C_{p-2}]
+- eq. (11) ASM: 0
+- eq. (12) TAK: 0 (p = 1), 2 h^{p-2} K_p (p >= 2)
+- TAKR: the TAK value divided by Gamma(0) = C0/2 (half the kernel in the fluid)
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def boundary_laplacian(extension: str, p: int, h: float, m) -> float:
+    """<Lap u>(x', 0) for u = U_B + x_d^p, eq. (10)-(12)."""
+    if p < 1:
+        raise ValueError(f"p must be >= 1, got {p}")
+    half = {2: m.K2, 3: m.K3}
+    if p > 3:
+        raise ValueError("moments are tabulated up to p = 3")
+    value_p = 2.0 * h ** (p - 2) * half[p] if p >= 2 else None
+    if extension == "U0M":
+        return 2.0 * m.M1 / h if p == 1 else value_p
+    if extension == "ASM":
+        return 0.0
+    if extension in ("TAK", "TAKR"):
+        v = 0.0 if p == 1 else value_p
+        return v / (m.C0 / 2.0) if extension == "TAKR" else v
+    raise ValueError(f"no closed form for extension {extension!r}")
+
+
+def boundary_laplacian_paper(extension: str, p: int, h: float, m) -> float:
+    """The printed forms of eq. (10)-(12), with (p-1) C_{p-2} (exact for the untruncated kernel)."""
+    C = {0: m.C0, 1: m.C1, 2: m.C2}
+    if extension == "ASM":
+        return 0.0
+    if p == 1:
+        return 2.0 * m.M1 / h if extension == "U0M" else 0.0
+    return h ** (p - 2) * (p - 1) * C[p - 2]
+
+
+def interior_laplacian_x2(m) -> float:
+    """<Lap x^2> far from walls: twice the second moment of F, 2 int y_d^2 F = 4 K2 (exact: 2)."""
+    return 2.0 * m.F2
+
+
+def discontinuous_wall_laplacian(extension: str, jump: float, h: float, m, p: int | None = None) -> float:
+    r"""Wall Laplacian for u = V_B + x^p with V_B - U_B = jump (sec. III.D, eq. (14)).
+
+    From eq. (3): <Lap u>(0) = 2 h^{p-2} K_p - k jump M0 / h^2, with k = 1 for U0M
+    (the wall side sits at U_B) and k = 2 for ASM (the mirror doubles the jump).
+    p = None means u = V_B (a constant), the case of the stability report.
+    The paper prints eq. (14) as h^{p-2} p C_{p-1} + jump M0/h^2; we derive the
+    leading 1/h^2 term with the opposite sign (it must oppose the jump) and the
+    regular term with K_p as in eq. (10).
+    """
+    k = {"U0M": 1.0, "ASM": 2.0}[extension]
+    regular = 0.0 if p is None else (2.0 * m.M1 / h if p == 1 else 2.0 * h ** (p - 2) * {2: m.K2, 3: m.K3}[p])
+    return regular - k * jump * m.M0 / h ** 2
+
+
+def wall_laplacian_start(extension: str, gradp: float, mu: float, h: float, m) -> float:
+    """mu <Lap u*> at the wall for u* = A (x - x^2), A = -gradP/(2 mu).
+
+    U0M: -gradP/2 (2 M1/h - 2 K2) -> the paper's -gradP/2 (2 M1/h - 1), the
+    start value of Fig. 8; ASM: 0; TAK: gradP K2 (-> gradP/2).
+    """
+    A = -gradp / (2.0 * mu)
+    return mu * A * (boundary_laplacian(extension, 1, h, m) - boundary_laplacian(extension, 2, h, m))
+
+
+def first_step_slip(extension: str, gradp: float, mu: float, rho: float, h: float, dt: float, m) -> float:
+    """Wall velocity after one Euler step from u*: dt/rho (-gradP + mu <Lap u*>(0)).
+
+    U0M eq. (22): -dt gradP (M1/h + 1/2); ASM eq. (28): -dt gradP; TAK eq. (35): -dt gradP/2
+    (rho = 1, untruncated kernel).
+    """
+    return dt / rho * (-gradp + wall_laplacian_start(extension, gradp, mu, h, m))
+
+
+def first_step_slip_paper(extension: str, gradp: float, rho: float, h: float, dt: float, m) -> float:
+    """The printed eq. (22), (28), (35)."""
+    factor = {"U0M": m.M1 / h + 0.5, "ASM": 1.0, "TAK": 0.5}[extension]
+    return -dt * gradp * factor / rho
+
+
+def asm_residual_slip(gradp: float, mu: float, h: float, m) -> float:
+    """Eq. (32): v = -gradP h^2 / (2 M0 mu), the ASM stationary wall slip."""
+    return -gradp * h ** 2 / (2.0 * m.M0 * mu)
+
+
+def poiseuille(x2, gradp: float, mu: float):
+    """Eq. (16): u*(x2) = -gradP/(2 mu) x2 (1 - x2)."""
+    x2 = np.asarray(x2, dtype=float)
+    return -gradp / (2.0 * mu) * x2 * (1.0 - x2)
+
+
+def startup_series(x2, t: float, gradp: float, mu: float, rho: float, n_terms: int = 2001):
+    """Start-up from rest (Morris, Fox & Zhu 1997), walls at rest:
+    u(x2,t) = u* - sum_{n odd} 4 F/(nu pi^3 n^3) sin(n pi x2) exp(-n^2 pi^2 nu t), F = -gradP/rho."""
+    x2 = np.asarray(x2, dtype=float)
+    nu = mu / rho
+    force = -gradp / rho
+    n = np.arange(1, n_terms + 1, 2)[:, None]
+    terms = (4.0 * force / (nu * np.pi ** 3 * n ** 3) * np.sin(n * np.pi * x2[None, :])
+             * np.exp(-(n ** 2) * np.pi ** 2 * nu * t))
+    return poiseuille(x2, gradp, mu) - terms.sum(axis=0)
+
+
+def slip_model(h, a: float, b: float):
+    """Eq. (27): v ~ a h^2 + b h."""
+    h = np.asarray(h, dtype=float)
+    return a * h ** 2 + b * h
