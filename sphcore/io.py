@@ -99,7 +99,8 @@ def _git_state() -> tuple[str, int]:
     if not top or pathlib.Path(top, "sphcore").resolve() != pathlib.Path(__file__).parent.resolve():
         return "unknown", -1
     commit = _git("rev-parse", "HEAD") or "unknown"
-    status = _git("status", "--porcelain", "--untracked-files=no")
+    # dirty: any change to tracked or new files, except the pipeline's own outputs
+    status = _git("status", "--porcelain", "--", ":(top)", ":(top,exclude)results")
     return commit, (-1 if status is None else int(bool(status)))
 
 
