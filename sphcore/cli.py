@@ -1,0 +1,176 @@
+"""Command line (SPEC section 9)::
+
+    python -m sphcore run --scheme S --extension E --h H --hdx R [options] --out FILE.nc
+    python -m sphcore inspect FILE.nc
+
+Numbers are plain decimals (0.05) or fractions (1/20, 512/15). A bad argument
+exits with status 2 and one line on stderr naming it: no traceback, no file.
+Every option left out takes the :class:`~sphcore.params.RunParams` default.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import shlex
+import sys
+
+from . import extensions, io, kernels
+from .params import SCENES, SCHEMES, ParameterError, RunParams, parse_number
+
+
+class UsageError(Exception):
+    """A bad command line; the message is the one line printed to stderr."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line (no usage dump) and exit 2 via main()."""
+
+    def error(self, message):
+        raise UsageError(f"{self.prog}: error: {' '.join(message.split())}")
+
+
+def _number(text: str) -> float:
+    try:
+        return parse_number(text, "value")
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("value: ")) from None
+
+
+def _numbers(text: str) -> tuple:
+    return tuple(_number(item) for item in text.split(",") if item.strip())
+
+
+#: (flag, RunParams field, argparse keywords) of every `run` option beyond --out.
+RUN_OPTIONS = (
+    ("--scheme", "scheme", dict(required=True, metavar="|".join(SCHEMES))),
+    ("--extension", "extension", dict(required=True, metavar="|".join(extensions.REGISTRY))),
+    ("--h", "h", dict(required=True, type=_number, help="smoothing length, e.g. 1/20")),
+    ("--hdx", "hdx", dict(required=True, type=_number, help="h/dx requested, e.g. 512/15")),
+    ("--scene", "scene", dict(metavar="|".join(SCENES))),
+    ("--gradp", "gradp", dict(type=_number, help="pressure gradient (Pa/m)")),
+    ("--mu", "mu", dict(type=_number, help="dynamic viscosity (Pa s)")),
+    ("--rho", "rho", dict(type=_number, help="density (kg/m^3)")),
+    ("--u-top", "u_top", dict(type=_number, help="top-wall velocity, couette scene (m/s)")),
+    ("--tol", "tol", dict(type=_number, help="stop when max|mu Lap u - gradP| <= tol (eq. 18)")),
+    ("--t-max", "t_max", dict(type=_number, help="stop at this time (s)")),
+    ("--c-visc", "c_visc", dict(type=_number, help="dt <= c_visc h^2/nu")),
+    ("--c-force", "c_force", dict(type=_number, help="dt <= c_force sqrt(h/|f|)")),
+    ("--dt-factor", "dt_factor", dict(type=_number, help="fraction of the operator stability limit")),
+    ("--no-stability-bound", "stability_bound", dict(action="store_false",
+                                                     help="ignore the operator stability bound")),
+    ("--integrator", "integrator", dict(help="time integrator (default: the scheme's)")),
+    ("--kernel", "kernel", dict(metavar="|".join(kernels.REGISTRY))),
+    ("--support", "support", dict(type=_number, help="kernel support radius in units of h")),
+    ("--kernel-dim", "kernel_dim", dict(type=int, help="dimension the kernel is normalised in")),
+    ("--L1", "L1", dict(type=_number, help="strip length along x1, lagrangian (m)")),
+    ("--model", "model", dict(metavar="particles|rows")),
+    ("--wall-layers", "wall_layers", dict(type=int, help="wall layers (default: fill the support)")),
+    ("--snapshot-times", "snapshot_times", dict(type=_numbers, help="extra profile times, e.g. 0.05,0.1")),
+    ("--threads", "threads", dict(type=int, help="numba threads")),
+)
+FLAGS = {field: flag for flag, field, _ in RUN_OPTIONS} | {"out": "--out"}
+
+
+def _parser() -> _Parser:
+    parser = _Parser(prog="sphcore", allow_abbrev=False,
+                     description="SPH no-slip boundary study on plane Poiseuille flow.")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,inspect}")
+    run = commands.add_parser("run", allow_abbrev=False, help="run one simulation, write one netCDF file")
+    for flag, field, kwargs in RUN_OPTIONS:
+        run.add_argument(flag, dest=field, default=argparse.SUPPRESS, **kwargs)
+    run.add_argument("--out", required=True, help="output netCDF file")
+    inspect = commands.add_parser("inspect", allow_abbrev=False, help="one-screen summary of a run file")
+    inspect.add_argument("file")
+    return parser
+
+
+def _flagged(exc: ParameterError) -> str:
+    """'name: reason' from RunParams -> 'argument --flag: reason'."""
+    name, sep, reason = str(exc).partition(":")
+    return f"argument {FLAGS[name]}:{reason}" if sep and name in FLAGS else str(exc)
+
+
+def _set_threads(requested: int) -> int:
+    """numba threads, clipped to what numba was started with; returns the number used."""
+    import numba
+
+    used = max(1, min(requested, numba.config.NUMBA_NUM_THREADS))
+    if used != requested:
+        print(f"sphcore run: note: --threads {requested} clipped to {used} "
+              f"(NUMBA_NUM_THREADS)", file=sys.stderr)
+    numba.set_num_threads(used)
+    return used
+
+
+def _run(args: argparse.Namespace, argv: list) -> int:
+    fields = {k: v for k, v in vars(args).items() if k not in ("command", "out")}
+    try:
+        params = RunParams(**fields)
+        threads = _set_threads(params.threads)
+        if threads != params.threads:
+            params = params.replace(threads=threads)
+        io.check_output_path(args.out)
+        from .runner import run
+
+        result = run(params)
+    except ParameterError as exc:
+        raise UsageError(f"sphcore run: error: {_flagged(exc)}") from None
+    try:
+        path = io.write(result, args.out, command=shlex.join(["python", "-m", "sphcore", *argv]))
+    except ValueError as exc:
+        print(f"sphcore run: error: {exc}; nothing written to {args.out}", file=sys.stderr)
+        return 1
+    print(f"{result.stop_reason}: steps={result.steps} slip={result.slip:.6g} "
+          f"err_max={result.err_max:.3g} wall_time={result.wall_time_s:.3g} s")
+    print(path)
+    return 0
+
+
+def _fmt(value) -> str:
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
+
+
+def summary(ds) -> str:
+    """The one-screen text of `inspect` for a run Dataset (SPEC section 8 names)."""
+    v = {name: _fmt(ds[name].item()) for name in io.REQUIRED if ds[name].ndim == 0}
+    a = collections.defaultdict(lambda: "?", {k: _fmt(value) for k, value in ds.attrs.items()})
+    lines = [
+        f"run        {v['scene']} / {v['scheme']} / {v['extension']}"
+        f"   kernel {a['kernel']}   integrator {a['integrator']}",
+        f"grid       h = {v['h']}   h/dx = {v['hdx']} (requested {a['hdx_requested']})"
+        f"   dx = {a['dx']}   nodes = {ds.sizes['x2']}",
+        f"physics    gradp = {a['gradp']} Pa/m   mu = {a['mu']} Pa s   rho = {a['rho']} kg/m^3",
+        f"stopping   tol = {a['tol']} Pa/m   t_max = {a['t_max']} s   c_visc = {a['c_visc']}",
+        f"stop       {a['stop_reason']} after {v['steps']} steps (t = {_fmt(float(ds['t'][-1]))} s)",
+        f"dt         {v['dt']} s, set by {a['dt_bound']}",
+        f"slip       bottom {v['slip_bottom']}   top {v['slip_top']}   mean {v['slip']} m/s",
+        f"error      max {v['err_max']}   L2 {v['err_l2']} m/s",
+        f"residual   {v['residual']} Pa/m",
+        f"cost       wall time {v['wall_time_s']} s   pairs {v['pairs']}   threads {a['threads']}",
+        f"made by    sphcore {a['sphcore_version']}   git {a['git_commit']}"
+        f"{' (dirty)' if a['git_dirty'] == '1' else ''}   numba {a['numba_version']}",
+        f"created    {a['created']}",
+        f"history    {a['history']}",
+    ]
+    return "\n".join(lines)
+
+
+def _inspect(args: argparse.Namespace) -> int:
+    try:
+        ds = io.read(args.file)
+    except io.RunFileError as exc:
+        print(f"sphcore inspect: error: {exc}", file=sys.stderr)
+        return 1
+    print(summary(ds))
+    return 0
+
+
+def main(argv: list | None = None) -> int:
+    """Entry point of ``python -m sphcore``; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        args = _parser().parse_args(argv)
+        return _run(args, argv) if args.command == "run" else _inspect(args)
+    except UsageError as exc:
+        print(exc, file=sys.stderr)
+        return 2
