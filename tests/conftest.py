@@ -1,0 +1,35 @@
+"""Shared test helpers: hand-made RunResults, so io and cli are tested without the runner."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sphcore.params import RunParams
+from sphcore.result import RunResult
+
+
+def fake_result(scheme="eulerian", extension="ASM", h=1 / 20, hdx=2.0, n_t=3, n_wall=50,
+                two_d=False, **params) -> RunResult:
+    """A plausible RunResult on the grid RunParams implies (no simulation)."""
+    p = RunParams(scheme=scheme, extension=extension, h=h, hdx=hdx, **params)
+    x2 = (np.arange(p.n_cells) + 0.5) * p.dx
+    u_exact = -p.gradp / (2 * p.mu) * x2 * (1 - x2)
+    t = np.linspace(0.0, 0.5, n_t)
+    u = np.stack([u_exact + 0.01 * k for k in range(n_t)])
+    lap = np.full_like(u, p.gradp)
+    t_wall = np.linspace(0.0, 0.5, n_wall)
+    wall = 0.01 * (1 - np.exp(-t_wall))
+    return RunResult(
+        params=p, x2=x2, t=t, u=u, lap=lap, u_exact=u_exact,
+        t_wall=t_wall, u_wall=wall, lap_wall=np.full_like(wall, p.gradp),
+        u_wall_top=wall, lap_wall_top=np.full_like(wall, p.gradp),
+        slip_bottom=0.012, slip_top=0.010, residual=0.05, steps=123, dt=1e-4,
+        dt_bound="c_visc", stop_reason="converged", wall_time_s=0.25, gradp=p.gradp,
+        u_std=0.001 * np.ones_like(u) if two_d else None, pairs=4567 if two_d else 0,
+        peak_memory_mb=87.5, extra_attrs={"note": "fake", "flag": True},
+    )
+
+
+@pytest.fixture
+def make_result():
+    return fake_result

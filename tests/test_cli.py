@@ -1,0 +1,117 @@
+"""sphcore.cli: the command line contract of SPEC section 9."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from sphcore import cli, io
+
+GOOD = ["--scheme", "continuous", "--extension", "ASM", "--h", "1/20", "--hdx", "20"]
+
+
+def run_cli(capsys, *argv):
+    code = cli.main(["run", *argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def parsed(*argv):
+    return cli._parser().parse_args(["run", *argv, "--out", "x.nc"])
+
+
+def test_numbers_accept_fractions_and_decimals():
+    args = parsed("--scheme", "eulerian", "--extension", "U0M", "--h", "1/15", "--hdx", "512/15",
+                  "--gradp", "-4.9", "--snapshot-times", "0.05,1/10")
+    assert args.h == pytest.approx(1 / 15) and args.hdx == pytest.approx(512 / 15)
+    assert args.gradp == -4.9 and args.snapshot_times == (0.05, 0.1)
+
+
+def test_omitted_options_take_runparams_defaults():
+    assert set(vars(parsed(*GOOD))) == {"command", "scheme", "extension", "h", "hdx", "out"}
+
+
+BAD = [
+    (["--scheme", "bogus", *GOOD[2:]], "--scheme"),
+    ([*GOOD[:2], "--extension", "XYZ", *GOOD[4:]], "--extension"),
+    ([*GOOD, "--scene", "moon"], "--scene"),
+    ([*GOOD, "--integrator", "rk99"], "--integrator"),
+    ([*GOOD[:4], "--h", "0", *GOOD[6:]], "--h"),
+    ([*GOOD[:4], "--h", "0.5", *GOOD[6:]], "--h"),
+    ([*GOOD[:4], "--h", "one", *GOOD[6:]], "--h"),
+    ([*GOOD[:4], "--h", "1/0", *GOOD[6:]], "--h"),
+    ([*GOOD[:6], "--hdx", "0.5"], "--hdx"),
+    ([*GOOD[:6], "--hdx", "nan"], "--hdx"),
+    ([*GOOD, "--tol", "0"], "--tol"),
+    ([*GOOD, "--t-max", "inf"], "--t-max"),
+    ([*GOOD, "--mu", "-1"], "--mu"),
+    ([*GOOD, "--threads", "0"], "--threads"),
+    ([*GOOD, "--threads", "two"], "--threads"),
+    ([*GOOD, "--snapshot-times", "0.1,x"], "--snapshot-times"),
+    (GOOD[2:], "--scheme"),  # missing required argument
+    ([*GOOD, "--bogus-flag", "1"], "--bogus-flag"),
+]
+
+
+@pytest.mark.parametrize("argv, flag", BAD, ids=[f"{flag}:{' '.join(a[-2:])}" for a, flag in BAD])
+def test_bad_argument_exits_2_with_one_line(capsys, tmp_path, argv, flag):
+    out_file = tmp_path / "run.nc"
+    code, out, err = run_cli(capsys, *argv, "--out", str(out_file))
+    assert code == 2
+    assert err.count("\n") == 1 and flag in err and "Traceback" not in err
+    assert out == ""
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("where", ["directory", "under_a_file"])
+def test_unwritable_out_exits_2(capsys, tmp_path, where):
+    (tmp_path / "file").write_text("x")
+    target = tmp_path if where == "directory" else tmp_path / "file" / "run.nc"
+    code, out, err = run_cli(capsys, *GOOD, "--out", str(target))
+    assert code == 2 and err.count("\n") == 1 and "--out" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_missing_out_exits_2(capsys):
+    code, _, err = run_cli(capsys, *GOOD)
+    assert code == 2 and "--out" in err and err.count("\n") == 1
+
+
+def test_inspect_good_file(capsys, tmp_path, make_result):
+    path = io.write(make_result(scheme="eulerian", extension="U0M"), tmp_path / "run.nc")
+    assert cli.main(["inspect", str(path)]) == 0
+    out = capsys.readouterr().out
+    for text in ("eulerian", "U0M", "converged", "c_visc", "slip", "err", "residual", "0.012"):
+        assert text in out
+    assert len(out.splitlines()) <= 24
+
+
+@pytest.mark.parametrize("content", [None, b"garbage"])
+def test_inspect_bad_file_exits_1(capsys, tmp_path, content):
+    path = tmp_path / "run.nc"
+    if content is not None:
+        path.write_bytes(content)
+    assert cli.main(["inspect", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(path) in err
+
+
+def test_run_writes_a_complete_file(capsys, tmp_path):
+    pytest.importorskip("sphcore.runner")
+    out_file = tmp_path / "runs" / "x.nc"
+    code, out, err = run_cli(capsys, "--scheme", "continuous", "--extension", "ASM", "--h", "1/10",
+                             "--hdx", "4", "--gradp", "-5", "--t-max", "0.05", "--threads", "1",
+                             "--out", str(out_file))
+    assert code == 0, err
+    assert str(out_file) in out and len(out.splitlines()) == 2
+    ds = io.read(out_file)
+    assert ds.attrs["gradp"] == -5.0 and ds.attrs["threads"] == 1
+    assert ds.attrs["history"].endswith("--out " + str(out_file))
+    assert [p.name for p in out_file.parent.iterdir()] == ["x.nc"]
+
+
+def test_python_dash_m_entry_point(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "sphcore", "inspect", str(tmp_path / "none.nc")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr

@@ -1,0 +1,160 @@
+"""sphcore.io: the netCDF data contract of SPEC section 8."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from sphcore import io
+from sphcore.params import ParameterError
+
+SPEC8_COORDS = ("x2", "t", "t_wall")
+SPEC8_DATA = ("u", "lap", "u_exact", "u_wall", "lap_wall")
+SPEC8_SCALARS = ("slip", "slip_bottom", "slip_top", "err_max", "err_l2", "residual", "steps",
+                 "dt", "wall_time_s", "pairs")
+SPEC8_ATTRS = ("scene", "scheme", "extension", "kernel", "integrator", "stop_reason", "dt_bound",
+               "h", "hdx", "hdx_requested", "dx", "gradp", "mu", "rho", "tol", "t_max", "c_visc",
+               "sphcore_version", "git_commit", "numba_version", "created", "history", "Conventions")
+
+
+def test_round_trip_keeps_every_spec8_name(make_result, tmp_path):
+    result = make_result(scheme="lagrangian", hdx=2.0, two_d=True, gradp=-5.0, mu=0.5)
+    path = io.write(result, tmp_path / "run.nc", command="python -m sphcore run --fake")
+    ds = io.read(path)
+
+    for name in SPEC8_COORDS:
+        assert name in ds.coords and ds[name].dims == (name,)
+    for name in SPEC8_DATA + ("u_std", "u_wall_top", "lap_wall_top"):
+        assert name in ds.data_vars
+    assert ds.u.dims == ds.lap.dims == ds.u_std.dims == ("t", "x2")
+    assert ds.u_wall.dims == ds.lap_wall.dims == ("t_wall",)
+    for name in SPEC8_SCALARS + ("peak_memory_mb",):
+        assert ds[name].ndim == 0
+    for name in SPEC8_ATTRS:
+        assert name in ds.attrs, name
+
+    np.testing.assert_array_equal(ds.u.values, result.u)
+    np.testing.assert_array_equal(ds.x2.values, result.x2)
+    assert ds.slip.item() == pytest.approx(result.slip)
+    assert ds.err_max.item() == pytest.approx(result.err_max)
+    assert ds.steps.item() == 123 and ds.pairs.item() == 4567
+    assert ds.attrs["gradp"] == -5.0 and ds.attrs["mu"] == 0.5  # not the paper's defaults
+    assert ds.attrs["Conventions"] == "CF-1.10"
+    assert ds.attrs["history"].endswith("python -m sphcore run --fake")
+    assert ds.attrs["stability_bound"] == 1 and ds.attrs["wall_layers"] == -1  # bool, None
+    assert ds.attrs["note"] == "fake" and ds.attrs["flag"] == 1  # extra_attrs merged
+    assert ds.dt.dtype == np.float64  # units "s" is not decoded as a timedelta
+
+
+def test_hdx_used_and_requested(make_result):
+    ds = io.to_dataset(make_result(h=1 / 15, hdx=512 / 15))  # N = round(512) = 512
+    assert ds.attrs["hdx_requested"] == pytest.approx(512 / 15)
+    assert ds.attrs["hdx"] == ds.hdx.item() == pytest.approx((1 / 15) * 512)
+    assert ds.attrs["dx"] == pytest.approx(1 / 512)
+    assert ds.scene.item() == "poiseuille" and ds.h.item() == pytest.approx(1 / 15)
+
+
+def test_units_and_long_name_everywhere(make_result):
+    ds = io.to_dataset(make_result(two_d=True))
+    for name, var in ds.variables.items():
+        assert var.attrs.get("units") and var.attrs.get("long_name"), name
+    assert ds.lap.attrs["units"] == "Pa/m" and ds.x2.attrs["units"] == "m"
+
+
+def test_u_std_only_for_2d(make_result):
+    assert "u_std" not in io.to_dataset(make_result())
+
+
+def test_provenance_fields():
+    prov = io.provenance()
+    for key in ("sphcore_version", "git_commit", "git_dirty", "numpy_version", "numba_version",
+                "xarray_version", "netcdf4_version", "scipy_version", "host_cores", "threads",
+                "created", "Conventions"):
+        assert key in prov
+    assert prov["git_dirty"] in (-1, 0, 1)
+    assert prov["created"].endswith("Z")
+
+
+def test_nan_refused_naming_the_variable(make_result, tmp_path):
+    result = make_result()
+    result.lap[-1, 3] = np.nan
+    with pytest.raises(ValueError, match="'lap'"):
+        io.write(result, tmp_path / "run.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_atomic_write_leaves_only_the_file(make_result, tmp_path):
+    path = io.write(make_result(), tmp_path / "deep" / "er" / "run.nc")
+    assert [p.name for p in path.parent.iterdir()] == ["run.nc"]
+    io.write(make_result(), path)  # overwrite in place
+    assert [p.name for p in path.parent.iterdir()] == ["run.nc"]
+
+
+def test_failed_write_removes_temp_file(make_result, tmp_path, monkeypatch):
+    def boom(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", boom)
+    with pytest.raises(OSError, match="disk full"):
+        io.write(make_result(), tmp_path / "run.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_check_output_path(tmp_path):
+    io.check_output_path(tmp_path / "new" / "dir" / "run.nc")  # creatable: fine
+    assert list(tmp_path.iterdir()) == []  # ... and nothing created
+    with pytest.raises(ParameterError, match="^out: cannot write to .*is a directory"):
+        io.check_output_path(tmp_path)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ParameterError, match="is not a directory"):
+        io.check_output_path(tmp_path / "file" / "run.nc")
+
+
+@pytest.mark.parametrize("damage", ["missing", "garbage", "truncated", "incomplete"])
+def test_bad_files_raise_run_file_error(make_result, tmp_path, damage):
+    path = tmp_path / "run.nc"
+    if damage == "garbage":
+        path.write_bytes(b"not a netCDF file\n" * 10)
+    elif damage == "truncated":
+        io.write(make_result(), path)
+        path.write_bytes(path.read_bytes()[:2000])
+    elif damage == "incomplete":
+        io.write(io.to_dataset(make_result()).drop_vars("slip"), path)
+    with pytest.raises(io.RunFileError) as info:
+        io.read(path)
+    message = str(info.value)
+    assert str(path) in message and "\n" not in message
+    if damage == "incomplete":
+        assert "slip" in message
+
+
+def test_open_runs_stacks_runs_with_different_grids(make_result, tmp_path):
+    runs = [make_result(scheme="eulerian", extension="ASM", h=1 / 20, hdx=2),
+            make_result(scheme="eulerian", extension="U0M", h=1 / 30, hdx=2, integrator="steady"),
+            make_result(scheme="lagrangian", extension="ASM", h=1 / 20, hdx=4, two_d=True)]
+    for k, r in enumerate(runs):
+        io.write(r, tmp_path / r.params.scheme / f"run{k}.nc")
+    assert len({r.x2.size for r in runs}) == 3
+
+    ds = io.open_runs(tmp_path)
+    assert ds.sizes["run"] == 3
+    assert list(ds.indexes["run"].names) == list(io.RUN_KEY)
+    assert ds.sizes["x2"] == len(np.unique(np.concatenate([r.x2 for r in runs])))
+
+    one = ds.sel(scheme="eulerian", extension="U0M")
+    assert one.sizes["run"] == 1
+    assert one.integrator.item() == "steady" and one.stop_reason.item() == "converged"
+    u = one.u.isel(run=0, t=-1).dropna("x2")
+    np.testing.assert_allclose(u.values, runs[1].u[-1])  # cells off its grid are NaN
+    assert ds.sel(scheme="lagrangian").u_std.notnull().any()
+    np.testing.assert_allclose(sorted(ds.slip.values), sorted(r.slip for r in runs))
+    assert ds.attrs["Conventions"] == "CF-1.10"
+
+
+def test_open_runs_empty_or_corrupt_folder(make_result, tmp_path):
+    with pytest.raises(io.RunFileError, match="no run files"):
+        io.open_runs(tmp_path)
+    io.write(make_result(), tmp_path / "good.nc")
+    (tmp_path / "bad.nc").write_bytes(b"\x89HDF\r\n\x1a\n broken")
+    with pytest.raises(io.RunFileError, match="bad.nc"):
+        io.open_runs(tmp_path)
