@@ -9,7 +9,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.sparse.linalg import splu
+from scipy.linalg import solve_banded
 
 from .. import integrators, timestep
 from ..result import RunResult
@@ -31,9 +31,9 @@ def solve(op, p, scene, ext, first_step_only: bool) -> RunResult:
     extra["gershgorin_radius"] = G
     extra["half_bandwidth"] = op.half_bandwidth
     if p.integrator == "steady":
+        solve_banded((1, 1), np.ones((3, 3)), np.ones(3))  # load LAPACK outside the timing
         t0 = time.perf_counter()
-        A = op.to_sparse().tocsc()
-        u = splu(A).solve(scene.gradp / p.mu - op.c)
+        u = op.solve(scene.gradp / p.mu - op.c)
         lap = p.mu * op.apply(u)
         wall_time = time.perf_counter() - t0
         t_snap = np.array([0.0, np.inf])

@@ -16,6 +16,7 @@ import dataclasses
 import numba
 import numpy as np
 from scipy import sparse
+from scipy.linalg import solve_banded
 
 
 @dataclasses.dataclass
@@ -60,6 +61,16 @@ class ColumnOperator:
             vals.append(v[keep])
         return sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                                  shape=(n, n))
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """Solve A u = rhs by banded LU (LAPACK gbsv): O(n K^2), no sparse conversion."""
+        K = self.half_bandwidth
+        n = self.n
+        ab = np.zeros((2 * K + 1, n))
+        for o in range(-K, K + 1):  # LAPACK layout: ab[K - o, i + o] = A[i, i + o]
+            i = np.arange(max(0, -o), min(n, n - o))
+            ab[K - o, i + o] = self.band[i, K + o]
+        return solve_banded((K, K), ab, rhs)
 
     def gershgorin_radius(self) -> float:
         """max_i sum_j |A_ij|: bounds the spectral radius of A (SPEC section 5)."""
