@@ -184,7 +184,7 @@ def to_dataset(result, command: str | None = None) -> xr.Dataset:
               "scene": p.scene, "scheme": p.scheme, "extension": p.extension,
               "h": p.h, "hdx": p.hdx_used}
 
-    attrs = {**p.as_attrs(), **provenance()}
+    attrs = {**p.as_attrs(), **provenance()}  # below: the run's own values win
     attrs.update(hdx=p.hdx_used, hdx_requested=p.hdx, dx=p.dx, gradp=result.gradp,
                  threads=p.threads, stop_reason=result.stop_reason, dt_bound=result.dt_bound)
     attrs["history"] = f"{attrs['created']} {command if command else f'sphcore.run({p!r})'}"
