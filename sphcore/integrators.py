@@ -5,7 +5,9 @@ name       schemes             what it does
 =========  ==================  =================================================
 euler      continuous,         explicit Euler on rho du/dt = mu <Lap u> - gradP
            eulerian            (the paper's sec. V and VI), stopping rule eq. (18)
-steady     continuous,         the stationary state by one sparse LU solve of
+implicit   continuous,         backward Euler, one banded LU for the whole run,
+           eulerian            dt set by accuracy (`schemes.column`)
+steady     continuous,         the stationary state by one banded LU solve of
            eulerian            mu (A u + c) = gradP
 leapfrog   lagrangian          kick-drift-kick (the paper's sec. VII)
 =========  ==================  =================================================
@@ -24,6 +26,7 @@ from .schemes.linear import band_matvec
 
 REGISTRY = {
     "euler": ("continuous", "eulerian"),
+    "implicit": ("continuous", "eulerian"),
     "steady": ("continuous", "eulerian"),
     "leapfrog": ("lagrangian",),
 }

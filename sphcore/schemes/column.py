@@ -1,18 +1,46 @@
 """Running a 1D column scheme (continuous or eulerian): dt, integrator, measurements.
 
-The operator is assembled once (`build`), then either stepped with explicit
-Euler (`integrators.euler_loop`) or solved for its stationary state
-(`integrators = steady`). What is measured follows SPEC section 6.
+The operator <Lap u> = A u + c is assembled once (`build`); an integrator of
+`INTEGRATORS` then advances rho du/dt = mu (A u + c) - gradP:
+
+- ``euler``: explicit Euler (the paper), dt from `timestep.choose`;
+- ``implicit``: backward Euler, (I - dt nu A) u^{n+1} = u^n + dt/rho (mu c - gradP),
+  one banded LU factorisation (LAPACK gbtrf) and one gbtrs per step;
+  unconditionally stable, so dt is set by accuracy, not by the wall rows:
+  dt = c_implicit / (pi^2 nu), a fraction of the slowest mode's time;
+- ``steady``: the stationary state by one banded solve of mu (A u + c) = gradP.
+
+Every integrator returns the same `Trajectory`; `solve` turns it into a
+RunResult (SPEC section 6).
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 
 import numpy as np
-from scipy.linalg import solve_banded
+from scipy.linalg import lapack, solve_banded
 
 from .. import integrators, timestep
 from ..result import RunResult
+
+C_IMPLICIT = 0.5  # implicit dt in units of the slowest diffusion time 1/(pi^2 nu)
+
+
+@dataclasses.dataclass
+class Trajectory:
+    u: np.ndarray  # final state
+    lap: np.ndarray  # mu <Lap u> of the final state
+    steps: int
+    code: int  # index into integrators.STOP_CODES
+    residual: float
+    t_snap: np.ndarray
+    us: np.ndarray  # snapshots, first row u0, last row u
+    series: np.ndarray  # (n, 5): t, u_wall, lap_wall, u_wall_top, lap_wall_top
+    dt: float
+    dt_bound: str
+    wall_time: float
 
 
 def growth_bound(scene, x2) -> float:
@@ -20,6 +48,94 @@ def growth_bound(scene, x2) -> float:
     scale = max(np.max(np.abs(scene.u_exact(x2))), abs(scene.u_bottom), abs(scene.u_top),
                 abs(scene.gradp) / scene.mu)
     return 1e6 * max(scale, 1e-12)
+
+
+def _wall_row(op, t, u, lap):
+    ub, ut = op.read_walls(u)
+    return [t, ub, lap[op.lap_bottom], ut, lap[op.lap_top]]
+
+
+def _euler(op, p, scene, u0, dt, dt_bound, first_step_only) -> Trajectory:
+    integrators.warm_up()
+    snap_steps = np.array([int(np.ceil(ts / dt - 1e-9)) for ts in p.snapshot_times], dtype=np.int64)
+    ib, wb = op.wall_bottom
+    it, wt = op.wall_top
+    t0 = time.perf_counter()
+    u, lap, steps, code, residual, snaps, head, tail, n_tail, last = integrators.euler_loop(
+        op.band, op.c, u0, dt, p.mu, p.rho, scene.gradp, p.tol, p.t_max, growth_bound(scene, op.x2),
+        first_step_only, ib.astype(np.int64), wb, it.astype(np.int64), wt, op.lap_bottom, op.lap_top,
+        snap_steps)
+    wall_time = time.perf_counter() - t0
+    reached = snap_steps <= steps
+    return Trajectory(u, lap, int(steps), int(code), float(residual),
+                      np.concatenate([[0.0], snap_steps[reached] * dt, [steps * dt]]),
+                      np.vstack([u0[None], snaps[reached], u[None]]),
+                      integrators.series_from(head, tail, n_tail, last, steps), dt, dt_bound, wall_time)
+
+
+def _implicit(op, p, scene, u0, *_):
+    dt = C_IMPLICIT / (math.pi ** 2 * scene.nu)
+    K, n = op.half_bandwidth, op.n
+    lapack.dgbtrf(np.zeros((4, 3)), 1, 1)  # load LAPACK outside the timing
+    t0 = time.perf_counter()
+    ab = np.zeros((3 * K + 1, n))  # gbtrf layout with K extra rows for the fill-in
+    for o in range(-K, K + 1):
+        i = np.arange(max(0, -o), min(n, n - o))
+        ab[2 * K - o, i + o] = -dt * scene.nu * op.band[i, K + o]
+    ab[2 * K] += 1.0
+    lu, piv, info = lapack.dgbtrf(ab, K, K)
+    if info != 0:
+        raise RuntimeError(f"implicit step matrix is singular (gbtrf info={info})")
+    forcing = dt / p.rho * (p.mu * op.c - scene.gradp)
+    snaps_t = list(p.snapshot_times)
+    u = u0.copy()
+    lap = p.mu * op.apply(u)
+    rows, t_snap, us = [_wall_row(op, 0.0, u, lap)], [0.0], [u0]
+    steps, code, bound = 0, 1, growth_bound(scene, op.x2)
+    while True:
+        residual = float(np.max(np.abs(lap - scene.gradp)))
+        if steps >= 1 and residual <= p.tol:
+            code = 0
+            break
+        if steps * dt >= p.t_max - 1e-12 * dt:
+            break
+        u_new, info = lapack.dgbtrs(lu, K, K, u + forcing, piv)
+        if info != 0 or not np.all(np.isfinite(u_new)) or np.max(np.abs(u_new)) > bound:
+            code = 2
+            break
+        u = u_new
+        steps += 1
+        lap = p.mu * op.apply(u)
+        rows.append(_wall_row(op, steps * dt, u, lap))
+        while snaps_t and steps * dt >= snaps_t[0] - 1e-12:
+            t_snap.append(steps * dt)
+            us.append(u)
+            snaps_t.pop(0)
+    wall_time = time.perf_counter() - t0
+    t_snap.append(steps * dt)
+    us.append(u)
+    series = np.array(rows)
+    if len(series) > 2 * integrators.TAIL:
+        keep = np.unique(np.r_[np.arange(integrators.HEAD), np.linspace(0, len(series) - 1, 2 * integrators.TAIL,
+                                                                       dtype=int)])
+        series = series[keep]
+    return Trajectory(u, lap, steps, code, residual, np.array(t_snap), np.vstack(us), series, dt,
+                      "accuracy (implicit)", wall_time)
+
+
+def _steady(op, p, scene, u0, *_):
+    solve_banded((1, 1), np.ones((3, 3)), np.ones(3))  # load LAPACK outside the timing
+    t0 = time.perf_counter()
+    u = op.solve(scene.gradp / p.mu - op.c)
+    lap = p.mu * op.apply(u)
+    wall_time = time.perf_counter() - t0
+    series = np.array([_wall_row(op, 0.0, u0, p.mu * op.apply(u0)), _wall_row(op, np.inf, u, lap)])
+    residual = float(np.max(np.abs(lap - scene.gradp)))
+    return Trajectory(u, lap, 0, 0, residual, np.array([0.0, np.inf]), np.stack([u0, u]), series, 0.0,
+                      "none (steady solve)", wall_time)
+
+
+INTEGRATORS = {"euler": _euler, "implicit": _implicit, "steady": _steady}
 
 
 def solve(op, p, scene, ext, first_step_only: bool) -> RunResult:
@@ -30,44 +146,13 @@ def solve(op, p, scene, ext, first_step_only: bool) -> RunResult:
     extra = {f"dt_{k}": v for k, v in bounds.items()}
     extra["gershgorin_radius"] = G
     extra["half_bandwidth"] = op.half_bandwidth
-    if p.integrator == "steady":
-        solve_banded((1, 1), np.ones((3, 3)), np.ones(3))  # load LAPACK outside the timing
-        t0 = time.perf_counter()
-        u = op.solve(scene.gradp / p.mu - op.c)
-        lap = p.mu * op.apply(u)
-        wall_time = time.perf_counter() - t0
-        t_snap = np.array([0.0, np.inf])
-        us = np.stack([u0, u])
-        laps = np.stack([p.mu * op.apply(u0), lap])
-        ub0, ut0 = op.read_walls(u0)
-        ub, ut = op.read_walls(u)
-        series = np.array([[0.0, ub0, laps[0, op.lap_bottom], ut0, laps[0, op.lap_top]],
-                           [np.inf, ub, lap[op.lap_bottom], ut, lap[op.lap_top]]])
-        steps, code = 0, 0
-        residual = float(np.max(np.abs(lap - scene.gradp)))
-        dt_bound = "none (steady solve)"
-    else:
-        integrators.warm_up()
-        snap_steps = np.array([int(np.ceil(ts / dt - 1e-9)) for ts in p.snapshot_times], dtype=np.int64)
-        ib, wb = op.wall_bottom
-        it, wt = op.wall_top
-        t0 = time.perf_counter()
-        u, lap, steps, code, residual, snaps, head, tail, n_tail, last = integrators.euler_loop(
-            op.band, op.c, u0, dt, p.mu, p.rho, scene.gradp, p.tol, p.t_max, growth_bound(scene, op.x2),
-            first_step_only, ib.astype(np.int64), wb, it.astype(np.int64), wt, op.lap_bottom, op.lap_top,
-            snap_steps)
-        wall_time = time.perf_counter() - t0
-        series = integrators.series_from(head, tail, n_tail, last, steps)
-        reached = snap_steps <= steps
-        t_snap = np.concatenate([[0.0], snap_steps[reached] * dt, [steps * dt]])
-        us = np.vstack([u0[None], snaps[reached], u[None]])
-        laps = np.vstack([[p.mu * op.apply(v) for v in us[:-1]], lap[None]])
-        residual = float(residual)
-    ub, ut = op.read_walls(u)
+    tr = INTEGRATORS[p.integrator](op, p, scene, u0, dt, dt_bound, first_step_only)
+    laps = np.vstack([[p.mu * op.apply(v) for v in tr.us[:-1]], tr.lap[None]])
+    ub, ut = op.read_walls(tr.u)
     return RunResult(
-        params=p, x2=op.x2, t=t_snap, u=us, lap=laps, u_exact=scene.u_exact(op.x2),
-        t_wall=series[:, 0], u_wall=series[:, 1], lap_wall=series[:, 2],
-        u_wall_top=series[:, 3], lap_wall_top=series[:, 4],
-        slip_bottom=ub - scene.u_bottom, slip_top=ut - scene.u_top, residual=residual,
-        steps=int(steps), dt=dt, dt_bound=dt_bound, stop_reason=integrators.STOP_CODES[code],
-        wall_time_s=wall_time, gradp=scene.gradp, extra_attrs=extra)
+        params=p, x2=op.x2, t=tr.t_snap, u=tr.us, lap=laps, u_exact=scene.u_exact(op.x2),
+        t_wall=tr.series[:, 0], u_wall=tr.series[:, 1], lap_wall=tr.series[:, 2],
+        u_wall_top=tr.series[:, 3], lap_wall_top=tr.series[:, 4],
+        slip_bottom=ub - scene.u_bottom, slip_top=ut - scene.u_top, residual=tr.residual,
+        steps=tr.steps, dt=tr.dt, dt_bound=tr.dt_bound, stop_reason=integrators.STOP_CODES[tr.code],
+        wall_time_s=tr.wall_time, gradp=scene.gradp, extra_attrs=extra)
