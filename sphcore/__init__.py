@@ -1,5 +1,43 @@
 """sphcore: SPH no-slip wall extensions on plane Poiseuille flow (SPHERIC 2011 reproduction)."""
+import hashlib
+import os
+import sys
+from pathlib import Path
+
 __version__ = "0.1.0"
+
+
+def source_hash(exclude: tuple = ()) -> str:
+    """SHA-256 (16 hex digits) of the package's Python sources, files in `exclude` left out."""
+    root = Path(__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if rel in exclude:
+            continue
+        digest.update(rel.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _isolate_numba_cache() -> None:
+    """Keep numba's on-disk cache in a folder named by the source hash.
+
+    Numba invalidates a cached function when *its own* file changes, not when a
+    jitted function it calls from another module does; a stale cross-module
+    cache can crash. One cache folder per source state rules that out. A
+    NUMBA_CACHE_DIR set by the user is respected.
+    """
+    if "NUMBA_CACHE_DIR" in os.environ:
+        return
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    folder = str(base / "sphcore" / "numba" / source_hash())
+    os.environ["NUMBA_CACHE_DIR"] = folder
+    if "numba" in sys.modules:  # imported before us: its config has been read already
+        sys.modules["numba"].config.CACHE_DIR = folder
+
+
+_isolate_numba_cache()
 
 from .params import ParameterError, RunParams  # noqa: E402,F401
 

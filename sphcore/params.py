@@ -59,6 +59,7 @@ class RunParams:
     c_force: float = 0.25
     dt_factor: float = 0.9  # fraction of the operator's stability limit used
     stability_bound: bool = True  # False: ignore the operator bound (hard-case tests)
+    stability_estimate: str = "gershgorin"  # or "spectral": the exact Euler limit (1D only)
     integrator: str = "default"
     kernel: str = "gaussian"
     support: float = 3.0
@@ -98,6 +99,10 @@ class RunParams:
         check(self.dt_factor > 0, f"dt_factor: must be > 0, got {self.dt_factor:g}")
         check(self.support > 1.0, f"support: must be > 1 (in units of h), got {self.support:g}")
         check(self.kernel_dim in (1, 2, 3), f"kernel_dim: must be 1, 2 or 3, got {self.kernel_dim!r}")
+        check(self.stability_estimate in ("gershgorin", "spectral"),
+              f"stability_estimate: unknown {self.stability_estimate!r} (choose gershgorin or spectral)")
+        check(self.stability_estimate == "gershgorin" or self.scheme != "lagrangian",
+              "stability_estimate: spectral is available for the 1D schemes only")
         check(self.L1 > 0, f"L1: must be > 0, got {self.L1:g}")
         check(self.model in ("particles", "rows"), f"model: unknown {self.model!r} (choose particles or rows)")
         check(isinstance(self.threads, int) and self.threads >= 1,

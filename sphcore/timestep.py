@@ -6,7 +6,10 @@ The operator bound is what keeps TAK alive: its factor d_b/d_a makes the
 near-wall rows about h/dx times stiffer than the interior. For explicit Euler on
 du/dt = nu (A u + c) + f the iteration is stable when dt nu rho(A) <= 2; the
 Gershgorin radius G = max_i sum_j |A_ij| >= rho(A) gives the safe bound
-dt_op = dt_factor * 2/(nu G). Leap-frog (kick-drift-kick) applies the
+dt_op = dt_factor * 2/(nu G). With `stability_estimate = "spectral"` the 1D
+schemes use the exact limit instead: the eigenvalue lambda of A of largest
+magnitude gives dt* = 2 |Re lambda| / (nu |lambda|^2) (the hard-case report runs
+at 0.9 and 1.1 of it). Leap-frog (kick-drift-kick) applies the
 velocity update as two half kicks, so its bound is twice that.
 """
 from __future__ import annotations
@@ -16,16 +19,17 @@ import math
 BOUNDS = ("viscous", "force", "operator")
 
 
-def choose(p, scene, gershgorin: float, stages: float = 1.0) -> tuple[float, str, dict]:
+def choose(p, scene, stiffness: float, stages: float = 1.0) -> tuple[float, str, dict]:
     """Return (dt, name of the active bound, all bounds).
 
+    stiffness: the Gershgorin radius G, or |lambda|^2/|Re lambda| of the stiffest mode.
     stages: 1 for explicit Euler, 2 for kick-drift-kick (two half kicks).
     With p.stability_bound False the operator bound is left out (hard-case tests).
     """
     bounds = {"viscous": p.c_visc * p.h ** 2 / scene.nu}
     force = abs(scene.gradp) / scene.rho
     bounds["force"] = p.c_force * math.sqrt(p.h / force) if force > 0 else math.inf
-    bounds["operator"] = p.dt_factor * 2.0 * stages / (scene.nu * gershgorin)
+    bounds["operator"] = p.dt_factor * 2.0 * stages / (scene.nu * stiffness)
     active = {k: v for k, v in bounds.items() if p.stability_bound or k != "operator"}
     name = min(active, key=active.get)
     return active[name], name, bounds

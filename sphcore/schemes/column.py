@@ -142,9 +142,11 @@ def solve(op, p, scene, ext, first_step_only: bool) -> RunResult:
     """Integrate rho du/dt = mu <Lap u> - gradP on the column `op` and measure the run."""
     u0 = scene.u_initial(op.x2)
     G = op.gershgorin_radius()
-    dt, dt_bound, bounds = timestep.choose(p, scene, G)
+    stiffness = G if p.stability_estimate == "gershgorin" else op.euler_stiffness()
+    dt, dt_bound, bounds = timestep.choose(p, scene, stiffness)
     extra = {f"dt_{k}": v for k, v in bounds.items()}
     extra["gershgorin_radius"] = G
+    extra["stiffness"] = stiffness
     extra["half_bandwidth"] = op.half_bandwidth
     tr = INTEGRATORS[p.integrator](op, p, scene, u0, dt, dt_bound, first_step_only)
     laps = np.vstack([[p.mu * op.apply(v) for v in tr.us[:-1]], tr.lap[None]])

@@ -17,6 +17,7 @@ import numba
 import numpy as np
 from scipy import sparse
 from scipy.linalg import solve_banded
+from scipy.sparse.linalg import eigs
 
 
 @dataclasses.dataclass
@@ -75,6 +76,18 @@ class ColumnOperator:
     def gershgorin_radius(self) -> float:
         """max_i sum_j |A_ij|: bounds the spectral radius of A (SPEC section 5)."""
         return float(np.max(np.abs(self.band).sum(axis=1)))
+
+    def euler_stiffness(self) -> float:
+        """|lambda|^2 / |Re lambda| of the eigenvalue of A of largest magnitude, so that
+        explicit Euler on du/dt = nu A u is stable exactly for dt <= 2 / (nu stiffness).
+        Dense eigenvalues up to n = 2500, ARPACK beyond (the top of the spectrum is clustered)."""
+        if self.n <= 2500:
+            ev = np.linalg.eigvals(self.to_sparse().toarray())
+        else:
+            ev = eigs(self.to_sparse(), k=6, ncv=60, which="LM", tol=1e-8, maxiter=20000,
+                      return_eigenvectors=False)
+        lam = ev[np.argmax(np.abs(ev))]
+        return float(abs(lam) ** 2 / abs(lam.real))
 
     def read_walls(self, u: np.ndarray) -> tuple[float, float]:
         ib, wb = self.wall_bottom
