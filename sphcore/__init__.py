@@ -42,11 +42,11 @@ _isolate_numba_cache()
 from .params import ParameterError, RunParams  # noqa: E402,F401
 
 
-def run(params):
+def run(params, progress=None):
     """Run one simulation described by a RunParams; returns a RunResult."""
     from .runner import run as _run
 
-    return _run(params)
+    return _run(params, progress)
 
 
 def open_runs(folder):

@@ -51,6 +51,7 @@ RUN_OPTIONS = (
     ("--mu", "mu", dict(type=_number, help="dynamic viscosity (Pa s)")),
     ("--rho", "rho", dict(type=_number, help="density (kg/m^3)")),
     ("--u-top", "u_top", dict(type=_number, help="top-wall velocity, couette scene (m/s)")),
+    ("--u-plug", "u_plug", dict(type=_number, help="uniform initial velocity, plug scene (m/s)")),
     ("--tol", "tol", dict(type=_number, help="stop when max|mu Lap u - gradP| <= tol (eq. 18)")),
     ("--t-max", "t_max", dict(type=_number, help="stop at this time (s)")),
     ("--c-visc", "c_visc", dict(type=_number, help="dt <= c_visc h^2/nu")),
@@ -58,6 +59,8 @@ RUN_OPTIONS = (
     ("--dt-factor", "dt_factor", dict(type=_number, help="fraction of the operator stability limit")),
     ("--no-stability-bound", "stability_bound", dict(action="store_false",
                                                      help="ignore the operator stability bound")),
+    ("--stability-estimate", "stability_estimate", dict(metavar="gershgorin|spectral",
+                                                        help="operator bound: Gershgorin or the exact Euler limit")),
     ("--integrator", "integrator", dict(help="time integrator (default: the scheme's)")),
     ("--kernel", "kernel", dict(metavar="|".join(kernels.REGISTRY))),
     ("--support", "support", dict(type=_number, help="kernel support radius in units of h")),
@@ -112,7 +115,9 @@ def _run(args: argparse.Namespace, argv: list) -> int:
         io.check_output_path(args.out)
         from .runner import run
 
-        result = run(params)
+        from .progress import Progress
+
+        result = run(params, Progress(params.t_max, label=f"{params.scheme}/{params.extension}: "))
     except ParameterError as exc:
         raise UsageError(f"sphcore run: error: {_flagged(exc)}") from None
     try:

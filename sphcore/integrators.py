@@ -74,27 +74,19 @@ def _record(k, t, uw_b, lw_b, uw_t, lw_t, head, tail, n_tail, stride):
 
 
 @numba.njit(cache=True)
-def euler_loop(band, c, u0, dt, mu, rho, gradp, tol, t_max, growth_bound, first_step_only,
-               wb_idx, wb_w, wt_idx, wt_w, lap_b, lap_t, snap_steps):
-    """Explicit Euler u^{k+1} = u^k + dt/rho (mu (A u^k + c) - gradP) with the stopping rule.
+def euler_chunk(band, c, u, k, n_tail, stride, head, tail, last, snaps, snap_steps, dt, mu, rho, gradp,
+                tol, max_steps, growth_bound, first_step_only, wb_idx, wb_w, wt_idx, wt_w, lap_b, lap_t,
+                chunk_end):
+    """Explicit Euler u^{k+1} = u^k + dt/rho (mu (A u^k + c) - gradP) from step k to chunk_end.
 
-    Stops when k >= 1 and max_i |mu <Lap u>_i - gradP| <= tol (converged), when
-    t >= t_max, after one step if first_step_only, or before accepting a state
-    that is non-finite or exceeds growth_bound (diverged; the last finite state
-    is kept). Returns u, lap (= mu <Lap u>), steps, stop code, residual,
-    snapshots, and the recorded wall series (head, tail, n_tail, last).
+    Stops when k >= 1 and max_i |mu <Lap u>_i - gradP| <= tol (code 0, converged),
+    when k reaches max_steps (1, t_max), after one step if first_step_only (3),
+    or before accepting a state that is non-finite or beyond growth_bound
+    (2, diverged; the last finite state is kept). Code -1: the chunk ended, call
+    again with the returned (u, k, n_tail, stride) to go on. `u` is updated in place.
+    Returns lap (= mu <Lap u>), k, code, residual, n_tail, stride.
     """
-    n = u0.shape[0]
-    u = u0.copy()
-    head = np.zeros((HEAD, 5))
-    tail = np.zeros((TAIL, 5))
-    last = np.zeros(5)
-    snaps = np.zeros((snap_steps.shape[0], n))
-    n_tail = 0
-    stride = 1
-    k = 0
-    code = 0
-    max_steps = int(np.ceil(t_max / dt - 1e-9))
+    n = u.shape[0]
     while True:
         lap = mu * (band_matvec(band, u) + c)
         res = 0.0
@@ -119,26 +111,19 @@ def euler_loop(band, c, u0, dt, mu, rho, gradp, tol, t_max, growth_bound, first_
             if snap_steps[s] == k:
                 snaps[s, :] = u
         if k >= 1 and res <= tol:
-            code = 0
-            break
+            return lap, k, 0, res, n_tail, stride
         if first_step_only and k == 1:
-            code = 3
-            break
+            return lap, k, 3, res, n_tail, stride
         if k >= max_steps:
-            code = 1
-            break
+            return lap, k, 1, res, n_tail, stride
         u_new = u + (dt / rho) * (lap - gradp)
-        bad = False
         for i in range(n):
             if not np.isfinite(u_new[i]) or abs(u_new[i]) > growth_bound:
-                bad = True
-                break
-        if bad:
-            code = 2
-            break
-        u = u_new
+                return lap, k, 2, res, n_tail, stride
+        u[:] = u_new
         k += 1
-    return u, lap, k, code, res, snaps, head, tail, n_tail, last
+        if k >= chunk_end:
+            return lap, k, -1, res, n_tail, stride
 
 
 def series_from(head, tail, n_tail, last, steps):
@@ -155,5 +140,6 @@ def warm_up():
     band[:, 1] = -1.0
     i0 = np.array([0], dtype=np.int64)
     w0 = np.array([1.0])
-    euler_loop(band, np.zeros(4), np.zeros(4), 0.1, 1.0, 1.0, 0.0, 1e-3, 0.2, 1e6, False,
-               i0, w0, i0, w0, 0, 3, np.zeros(0, dtype=np.int64))
+    euler_chunk(band, np.zeros(4), np.zeros(4), 0, 0, 1, np.zeros((HEAD, 5)), np.zeros((TAIL, 5)),
+                np.zeros(5), np.zeros((0, 4)), np.zeros(0, dtype=np.int64), 0.1, 1.0, 1.0, 0.0, 1e-3, 2, 1e6,
+                False, i0, w0, i0, w0, 0, 3, 2)

@@ -11,7 +11,7 @@ import dataclasses
 import math
 from fractions import Fraction
 
-SCENES = ("poiseuille", "poiseuille_startup", "couette")
+SCENES = ("poiseuille", "poiseuille_startup", "couette", "plug")
 SCHEMES = ("continuous", "eulerian", "lagrangian")
 MIN_CELLS = 8  # 1/dx must be at least this many particle layers / intervals
 
@@ -53,6 +53,7 @@ class RunParams:
     mu: float = 0.744
     rho: float = 1.0
     u_top: float = 1.0  # couette only: top-wall velocity
+    u_plug: float = 1.0  # plug only: the uniform initial velocity
     tol: float = 0.1
     t_max: float = 2.0
     c_visc: float = 0.125
@@ -77,7 +78,7 @@ class RunParams:
             if not cond:
                 raise ParameterError(msg)
 
-        for name in ("h", "hdx", "gradp", "mu", "rho", "u_top", "tol", "t_max", "c_visc",
+        for name in ("h", "hdx", "gradp", "mu", "rho", "u_top", "u_plug", "tol", "t_max", "c_visc",
                      "c_force", "dt_factor", "support", "L1"):
             object.__setattr__(self, name, parse_number(getattr(self, name), name))
         check(self.scene in SCENES, f"scene: unknown {self.scene!r} (choose from {', '.join(SCENES)})")

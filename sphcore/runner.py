@@ -17,9 +17,10 @@ def check_combination(p: RunParams) -> None:
         raise ParameterError(f"h: the support {p.support:g}h = {p.h * p.support:g} exceeds the channel width")
 
 
-def run(p: RunParams):
+def run(p: RunParams, progress=None):
+    """Run p; `progress` (a sphcore.progress.Progress or None) hears about long runs."""
     check_combination(p)
     kernel = kernels.make(p.kernel, p.kernel_dim, p.support)
-    result = schemes.solve(p, kernel, extensions.get(p.extension), scenes.from_params(p))
+    result = schemes.solve(p, kernel, extensions.get(p.extension), scenes.from_params(p), progress)
     result.peak_memory_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return result

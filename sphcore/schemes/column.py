@@ -55,25 +55,38 @@ def _wall_row(op, t, u, lap):
     return [t, ub, lap[op.lap_bottom], ut, lap[op.lap_top]]
 
 
-def _euler(op, p, scene, u0, dt, dt_bound, first_step_only) -> Trajectory:
+def _euler(op, p, scene, u0, dt, dt_bound, first_step_only, progress) -> Trajectory:
+    """Explicit Euler in jitted chunks of about half a second, reporting progress between them."""
     integrators.warm_up()
     snap_steps = np.array([int(np.ceil(ts / dt - 1e-9)) for ts in p.snapshot_times], dtype=np.int64)
     ib, wb = op.wall_bottom
     it, wt = op.wall_top
+    head, tail, last = np.zeros((integrators.HEAD, 5)), np.zeros((integrators.TAIL, 5)), np.zeros(5)
+    snaps = np.zeros((len(snap_steps), op.n))
+    max_steps = int(np.ceil(p.t_max / dt - 1e-9))
+    bound = growth_bound(scene, op.x2)
+    u, k, n_tail, stride, chunk = u0.copy(), 0, 0, 1, 64
     t0 = time.perf_counter()
-    u, lap, steps, code, residual, snaps, head, tail, n_tail, last = integrators.euler_loop(
-        op.band, op.c, u0, dt, p.mu, p.rho, scene.gradp, p.tol, p.t_max, growth_bound(scene, op.x2),
-        first_step_only, ib.astype(np.int64), wb, it.astype(np.int64), wt, op.lap_bottom, op.lap_top,
-        snap_steps)
+    while True:
+        tc = time.perf_counter()
+        lap, k, code, residual, n_tail, stride = integrators.euler_chunk(
+            op.band, op.c, u, k, n_tail, stride, head, tail, last, snaps, snap_steps, dt, p.mu, p.rho,
+            scene.gradp, p.tol, max_steps, bound, first_step_only, ib.astype(np.int64), wb,
+            it.astype(np.int64), wt, op.lap_bottom, op.lap_top, k + chunk)
+        if code != -1:
+            break
+        if progress is not None:
+            progress.update(k, k * dt, residual)
+        chunk = int(min(max(chunk * 0.5 / max(time.perf_counter() - tc, 1e-6), 64), 1e6))
     wall_time = time.perf_counter() - t0
-    reached = snap_steps <= steps
-    return Trajectory(u, lap, int(steps), int(code), float(residual),
-                      np.concatenate([[0.0], snap_steps[reached] * dt, [steps * dt]]),
+    reached = snap_steps <= k
+    return Trajectory(u, lap, int(k), int(code), float(residual),
+                      np.concatenate([[0.0], snap_steps[reached] * dt, [k * dt]]),
                       np.vstack([u0[None], snaps[reached], u[None]]),
-                      integrators.series_from(head, tail, n_tail, last, steps), dt, dt_bound, wall_time)
+                      integrators.series_from(head, tail, n_tail, last, k), dt, dt_bound, wall_time)
 
 
-def _implicit(op, p, scene, u0, *_):
+def _implicit(op, p, scene, u0, dt_explicit, dt_bound, first_step_only, progress):
     dt = C_IMPLICIT / (math.pi ** 2 * scene.nu)
     K, n = op.half_bandwidth, op.n
     lapack.dgbtrf(np.zeros((4, 3)), 1, 1)  # load LAPACK outside the timing
@@ -107,6 +120,8 @@ def _implicit(op, p, scene, u0, *_):
         steps += 1
         lap = p.mu * op.apply(u)
         rows.append(_wall_row(op, steps * dt, u, lap))
+        if progress is not None:
+            progress.update(steps, steps * dt, float(np.max(np.abs(lap - scene.gradp))))
         while snaps_t and steps * dt >= snaps_t[0] - 1e-12:
             t_snap.append(steps * dt)
             us.append(u)
@@ -138,7 +153,7 @@ def _steady(op, p, scene, u0, *_):
 INTEGRATORS = {"euler": _euler, "implicit": _implicit, "steady": _steady}
 
 
-def solve(op, p, scene, ext, first_step_only: bool) -> RunResult:
+def solve(op, p, scene, ext, first_step_only: bool, progress=None) -> RunResult:
     """Integrate rho du/dt = mu <Lap u> - gradP on the column `op` and measure the run."""
     u0 = scene.u_initial(op.x2)
     G = op.gershgorin_radius()
@@ -148,7 +163,9 @@ def solve(op, p, scene, ext, first_step_only: bool) -> RunResult:
     extra["gershgorin_radius"] = G
     extra["stiffness"] = stiffness
     extra["half_bandwidth"] = op.half_bandwidth
-    tr = INTEGRATORS[p.integrator](op, p, scene, u0, dt, dt_bound, first_step_only)
+    tr = INTEGRATORS[p.integrator](op, p, scene, u0, dt, dt_bound, first_step_only, progress)
+    if progress is not None:
+        progress.close(tr.steps, tr.steps * tr.dt, tr.residual, integrators.STOP_CODES[tr.code])
     laps = np.vstack([[p.mu * op.apply(v) for v in tr.us[:-1]], tr.lap[None]])
     ub, ut = op.read_walls(tr.u)
     return RunResult(
