@@ -64,3 +64,37 @@ def test_markdown_has_a_header_comment_and_one_line_per_row():
     md = reports.to_markdown(pd.DataFrame({"a": [1.0, 2.5], "b": ["x", "y"]}), header="made by test")
     lines = md.strip().splitlines()
     assert lines[0] == "<!-- made by test -->" and len(lines) == 5
+
+
+def test_startup_error_against_the_morris_series_is_small_and_shrinks_with_h(tmp_path):
+    errs = []
+    for h in (1 / 10, 1 / 20, 1 / 40):
+        p = RunParams(scheme="eulerian", extension="ASM", h=h, hdx=20, scene="poiseuille_startup",
+                      snapshot_times=(0.05, 0.1, 0.2))
+        io.write(sphcore.run(p), tmp_path / "s.nc")
+        errs.append(reports.startup_errors(io.read(tmp_path / "s.nc")))
+    e01 = [e["err_t0.1"] for e in errs]
+    assert e01[-1] < 1e-2  # issue 5: below 1% of max u* at h = 1/40, hdx = 20
+    assert e01[0] > e01[1] > e01[2]
+    assert all(abs(e["t0.1_used"] - 0.1) < 1e-3 for e in errs)
+
+
+def test_startup_errors_are_nan_for_snapshots_never_reached(tmp_path):
+    p = RunParams(scheme="continuous", extension="TAK", h=1 / 20, hdx=6, scene="poiseuille_startup",
+                  snapshot_times=(0.05,))
+    io.write(sphcore.run(p), tmp_path / "s.nc")
+    row = reports.startup_errors(io.read(tmp_path / "s.nc"))
+    assert row["stop_reason"] == "first_step_only" and np.isnan(row["err_t0.05"])
+
+
+@pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK"])
+def test_couette_wall_laplacian_is_the_p1_case_of_eq_10_12(ext, tmp_path):
+    p = RunParams(scheme="continuous", extension=ext, h=1 / 20, hdx=8, scene="couette", u_top=1.7)
+    io.write(sphcore.run(p), tmp_path / "c.nc")
+    row = reports.couette_row(io.read(tmp_path / "c.nc"))
+    assert row["lap_top_t0"] == pytest.approx(row["theory_p1"], rel=1e-9, abs=1e-9)
+    if ext == "U0M":  # 2 M1/h times the slope, visible: ~ -38 for U_top = 1.7, h = 1/20
+        assert row["lap_top_t0"] == pytest.approx(-1.7 * row["two_M1_over_h"], rel=1e-9)
+        assert abs(row["slip_top"]) > 1e-2
+    else:  # a linear profile is kept exactly
+        assert abs(row["slip_top"]) < 1e-12
