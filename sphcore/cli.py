@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import re
 import shlex
 import sys
 
@@ -170,11 +171,25 @@ def _inspect(args: argparse.Namespace) -> int:
     return 0
 
 
+_NEGATIVE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def _glue_negative_values(argv: list) -> list:
+    """'--gradp -1/2' -> '--gradp=-1/2': argparse takes '-1/2' for an option otherwise."""
+    out = []
+    for token in argv:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE.match(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv: list | None = None) -> int:
     """Entry point of ``python -m sphcore``; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = _parser().parse_args(argv)
+        args = _parser().parse_args(_glue_negative_values(argv))
         return _run(args, argv) if args.command == "run" else _inspect(args)
     except UsageError as exc:
         print(exc, file=sys.stderr)

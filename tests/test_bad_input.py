@@ -1,0 +1,151 @@
+"""Bad input campaign: every bad input gets one clear line naming it, a non-zero exit where a
+process is involved, and leaves no output file behind (issue 6).
+
+Cases: the CLI (`python -m sphcore run/inspect`, run in-process through `cli.main`), the Python
+API (`RunParams`, `io.read`, `open_runs`) and, in tests/test_workflow.py's config section, the
+pipeline config.
+"""
+import shutil
+
+import pytest
+
+import sphcore
+from sphcore import ParameterError, RunParams, cli, io
+
+GOOD = {"--scheme": "eulerian", "--extension": "ASM", "--h": "1/10", "--hdx": "2"}
+
+# (id, changes to GOOD (None deletes), words the one-line message must contain)
+CLI_CASES = [
+    ("unknown scheme", {"--scheme": "sph3d"}, ["--scheme", "sph3d"]),
+    ("unknown extension", {"--extension": "XYZ"}, ["--extension", "XYZ"]),
+    ("unknown scene", {"--scene": "tunnel"}, ["--scene", "tunnel"]),
+    ("unknown integrator", {"--integrator": "rk4"}, ["--integrator", "rk4"]),
+    ("integrator of another scheme", {"--integrator": "leapfrog"}, ["--integrator", "leapfrog"]),
+    ("steady for the singular continuous TAK", {"--scheme": "continuous", "--extension": "TAK",
+                                                "--integrator": "steady"}, ["--integrator", "steady"]),
+    ("unknown kernel", {"--kernel": "cubic"}, ["--kernel", "cubic"]),
+    ("unknown model", {"--model": "fluid"}, ["--model", "fluid"]),
+    ("unknown stability estimate", {"--stability-estimate": "guess"}, ["--stability-estimate"]),
+    ("h zero", {"--h": "0"}, ["--h", "0"]),
+    ("h negative", {"--h": "-1/20"}, ["--h", "-0.05"]),
+    ("h half", {"--h": "0.5"}, ["--h", "0.5"]),
+    ("h not a number", {"--h": "small"}, ["--h", "small"]),
+    ("h division by zero", {"--h": "1/0"}, ["--h", "1/0"]),
+    ("h NaN", {"--h": "nan"}, ["--h", "nan"]),
+    ("hdx below one", {"--hdx": "0.5"}, ["--hdx", "0.5"]),
+    ("hdx gives fewer than 8 cells", {"--h": "0.3", "--hdx": "2"}, ["--hdx", "7"]),
+    ("hdx infinite", {"--hdx": "inf"}, ["--hdx", "inf"]),
+    ("tol zero", {"--tol": "0"}, ["--tol", "0"]),
+    ("tol negative", {"--tol": "-0.1"}, ["--tol", "-0.1"]),
+    ("t_max zero", {"--t-max": "0"}, ["--t-max", "0"]),
+    ("t_max infinite", {"--t-max": "inf"}, ["--t-max", "inf"]),
+    ("mu zero", {"--mu": "0"}, ["--mu", "0"]),
+    ("rho negative", {"--rho": "-1"}, ["--rho", "-1"]),
+    ("gradp NaN", {"--gradp": "NaN"}, ["--gradp", "NaN"]),
+    ("threads zero", {"--threads": "0"}, ["--threads", "0"]),
+    ("threads not an integer", {"--threads": "1.5"}, ["--threads", "1.5"]),
+    ("wall layers zero", {"--wall-layers": "0"}, ["--wall-layers", "0"]),
+    ("support too small", {"--support": "0.5"}, ["--support", "0.5"]),
+    ("L1 negative", {"--L1": "-1", "--scheme": "lagrangian"}, ["--L1", "-1"]),
+    ("snapshot after t_max", {"--t-max": "0.1", "--snapshot-times": "0.2"}, ["--snapshot-times"]),
+    ("missing h", {"--h": None}, ["--h"]),
+    ("unknown flag", {"--speed": "9"}, ["--speed"]),
+]
+
+
+def argv_of(changes, out):
+    args = {**GOOD, **changes}
+    argv = ["run"]
+    for flag, value in args.items():
+        if value is not None:
+            argv += [flag, value]
+    return argv + ["--out", str(out)]
+
+
+@pytest.mark.parametrize("changes, words", [c[1:] for c in CLI_CASES], ids=[c[0] for c in CLI_CASES])
+def test_cli_bad_argument(changes, words, tmp_path, capsys):
+    out = tmp_path / "run.nc"
+    code = cli.main(argv_of(changes, out))
+    captured = capsys.readouterr()
+    assert code != 0
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+    assert "Traceback" not in captured.err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("target", ["procfs", "a file as folder", "an existing folder"])
+def test_cli_unwritable_output(target, tmp_path, capsys):
+    (tmp_path / "plain").write_text("x")
+    out = {"procfs": "/proc/sphcore-nowhere/run.nc",  # read-only even for root
+           "a file as folder": str(tmp_path / "plain" / "run.nc"),
+           "an existing folder": str(tmp_path)}[target]
+    code = cli.main(argv_of({}, out))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code != 0 and len(err) == 1 and "--out" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plain"]
+
+
+@pytest.fixture(scope="module")
+def good_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("good") / "good.nc"
+    io.write(sphcore.run(RunParams(scheme="eulerian", extension="ASM", h=0.1, hdx=2)), path)
+    return path
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "empty", "missing", "not netcdf text"])
+def test_inspect_and_open_runs_refuse_damaged_files(damage, good_file, tmp_path, capsys):
+    bad = tmp_path / "bad.nc"
+    if damage == "garbage":
+        bad.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(range(256)) * 8)
+    elif damage == "truncated":
+        data = good_file.read_bytes()
+        bad.write_bytes(data[: len(data) // 2])
+    elif damage == "empty":
+        bad.write_bytes(b"")
+    elif damage == "not netcdf text":
+        bad.write_text("h,slip\n0.1,0.3\n")
+    code = cli.main(["inspect", str(bad)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code != 0 and len(err) == 1 and "bad.nc" in err[0]
+    if damage != "missing":
+        shutil.copy(good_file, tmp_path / "good.nc")
+        with pytest.raises(io.RunFileError, match="bad.nc"):
+            sphcore.open_runs(tmp_path)
+
+
+def test_open_runs_on_an_empty_folder(tmp_path):
+    with pytest.raises(io.RunFileError, match=str(tmp_path.name)):
+        sphcore.open_runs(tmp_path)
+
+
+API_CASES = [
+    ("h as text", dict(h="tiny"), "h"),
+    ("hdx None", dict(hdx=None), "hdx"),
+    ("mu infinite", dict(mu=float("inf")), "mu"),
+    ("tol NaN", dict(tol=float("nan")), "tol"),
+    ("kernel_dim 4", dict(kernel_dim=4), "kernel_dim"),
+    ("threads float", dict(threads=2.0), "threads"),
+    ("boolean h", dict(h=True), "h"),
+    ("unknown scene", dict(scene="Poiseuille"), "scene"),
+]
+
+
+@pytest.mark.parametrize("changes, name", [c[1:] for c in API_CASES], ids=[c[0] for c in API_CASES])
+def test_api_bad_parameter_names_itself(changes, name):
+    with pytest.raises(ParameterError) as info:
+        RunParams(**{"scheme": "eulerian", "extension": "ASM", "h": 0.1, "hdx": 2, **changes})
+    message = str(info.value)
+    assert message.startswith(f"{name}:") and "\n" not in message
+
+
+def test_api_support_wider_than_the_channel():
+    with pytest.raises(ParameterError, match="^h:"):
+        sphcore.run(RunParams(scheme="eulerian", extension="ASM", h=0.4, hdx=20))
+
+
+def test_campaign_size():
+    """The issue asks for at least 25 distinct bad inputs; count them here so it cannot shrink."""
+    assert len(CLI_CASES) + 3 + 5 + 1 + len(API_CASES) + 1 >= 25
