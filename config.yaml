@@ -1,4 +1,88 @@
-# Pipeline configuration (SPEC section 10): physics, sweep grid per scheme and
-# what each figure needs. Placeholder: the pipeline issue fills it and adds
-# workflow/schemas/config.schema.yaml.
-{}
+# Pipeline configuration (SPEC section 10): the physics, the sweep grid of every
+# scheme and the runs each figure and table needs.
+#
+# Checked against workflow/schemas/config.schema.yaml (JSON schema, which also
+# fills in the defaults of the optional keys) and then run by run against
+# sphcore.RunParams when Snakemake reads the workflow, before any job runs: a
+# bad value stops the workflow with one line naming its key.
+#
+# Numbers may be written as decimals (0.05) or as fractions in quotes or not
+# ("1/20", 512/15). Run files are named by the fractions with '-' for '/':
+#   results/runs/{scene}/{scheme}/{extension}/{integrator}/h1-20_hdx512-15.nc
+# so 0.05 and 1/20 name the same run.
+
+# -- physics and numerics, the same for every run (SPEC sections 1, 2, 5) --------
+physics:
+  scene: poiseuille     # poiseuille (the paper) | poiseuille_startup (u0 = 0) | couette
+  gradp: -9.8           # pressure gradient dP/dx1 (Pa/m); the paper's -9.8 drives the flow to +x1
+  mu: 0.744             # dynamic viscosity (Pa s)
+  rho: 1.0              # density (kg/m^3)
+  tol: 0.1              # stop when max_i |mu <Lap u>_i - gradP| <= tol (Pa/m), the paper's eq. (18)
+  t_max: 2.0            # stop at this time (s) if the run has not converged by then
+  kernel: gaussian      # smoothing kernel (the paper: Gaussian with support 3h)
+  support: 3.0          # kernel support radius, in units of h
+  kernel_dim: 2         # dimension the kernel is normalised in; the 1D schemes use its exact 1D marginal
+  c_visc: 0.125         # time step bound dt <= c_visc h^2 / nu
+  c_force: 0.25         # time step bound dt <= c_force sqrt(h / |gradP/rho|)
+  dt_factor: 0.9        # fraction of the operator's (Gershgorin) stability limit used
+  u_top: 1.0            # top-wall velocity (m/s), couette scene only
+
+# -- sweep grid of each scheme: every combination extensions x h x hdx x integrators
+#    is one run; `snakemake all` makes them all --------------------------------------
+continuous:             # paper sec. V: the SPH integrals by quadrature, nodes on the walls
+  extensions: [U0M, ASM, TAK, TAKR]          # boundary extensions (TAK runs its first step only)
+  h: &h_1d ["1/10", "1/15", "1/20", "1/30", "1/40", "1/60"]   # smoothing lengths (m)
+  hdx: [20]             # h/dq, the quadrature node spacing (cheap: h = 1/60 takes ~0.4 s)
+  integrators: [euler]  # euler (the paper) | steady (direct solve) | implicit (backward Euler)
+  threads: 1            # numba threads per run
+
+eulerian:               # paper sec. VI: a fixed column of particles, none on the walls
+  extensions: [U0M, ASM, TAK, TAKR]
+  h: *h_1d
+  hdx: [20, "512/15"]   # h/dx; 512/15 is the paper's (Fig. 15); 1/dx = round(hdx/h)
+  integrators: [euler]
+  threads: 1
+
+lagrangian:             # paper sec. VII: 2D particles sliding in a periodic strip, leap-frog
+  enabled: false        # false: no lagrangian runs, and Fig. 17 has only its eulerian panel
+  extensions: [U0M, ASM, TAK]
+  h: &h_2d ["1/10", "1/15", "1/20", "1/30"]
+  hdx: [2]              # h/dx, the paper's 2
+  integrators: [leapfrog]
+  L1: 1.0               # strip length along x1 (m); the paper's 1, narrower is cheaper
+  threads: 2            # numba threads per run (Snakemake caps it at --cores)
+
+# -- what each figure needs (paper numbering, SPEC section 10) -------------------------
+# scheme / extension(s) / h / hdx select the runs; integrator defaults to the
+# scheme's own (euler, leapfrog); t_max_plot (s) optionally cuts the time axis.
+figures:
+  fig06: {scheme: continuous, extension: U0M, h: "1/15", hdx: 20}     # mu Lap u, first and last step
+  fig07: {scheme: continuous, extension: U0M, h: &h_paper ["1/20", "1/30", "1/40", "1/60"], hdx: 20}  # u at the wall vs t
+  fig08: {scheme: continuous, extension: U0M, h: *h_paper, hdx: 20}   # mu Lap u at the wall vs t
+  fig09: {scheme: continuous, extension: U0M, h: *h_paper, hdx: 20}   # |u - u*| at the steady state
+  fig10: {scheme: continuous, extensions: [U0M, ASM], h: *h_1d, hdx: 20}  # slip vs h, fits, eq. (32)
+  fig11: {scheme: continuous, extension: ASM, h: "1/20", hdx: 20}     # ASM (SPEC 11): mu Lap u first/last
+  fig12: {scheme: continuous, extension: ASM, h: *h_paper, hdx: 20}   # ASM |u - u*|
+  fig13: {scheme: continuous, extension: ASM, h: *h_paper, hdx: 20}   # ASM u at the wall vs t
+  fig14: {scheme: continuous, extension: ASM, h: *h_paper, hdx: 20}   # ASM mu Lap u at the wall vs t
+  fig15: {scheme: eulerian, extension: U0M, h: "1/15", hdx: "512/15"}  # eulerian mu Lap u first/last
+  fig16: {scheme: eulerian, extension: ASM, h: *h_paper, hdx: "512/15"}  # eulerian ASM |u - u*|
+  fig17:                # slip vs h with fits; a lagrangian panel only if lagrangian.enabled
+    panels:
+      - {scheme: eulerian, extensions: [U0M, ASM, TAK], h: *h_1d, hdx: "512/15"}
+      - {scheme: lagrangian, extensions: [U0M, ASM, TAK], h: *h_2d, hdx: 2}
+
+# -- what each table needs (SPEC section 7), results/tables/{name}.csv and .md ---------
+tables:
+  laplacian_boundary:   # eq. (10)-(12) for u = U_B + x^p: theory vs continuous vs eulerian (no runs)
+    extensions: [U0M, ASM, TAK, TAKR]
+    powers: [1, 2, 3]
+    h: ["1/10", "1/20", "1/40"]
+    hdx_continuous: 20
+    hdx_eulerian: "512/15"
+  first_step_slip:      # u_wall after one step vs eq. (22), (28), (35); runs of the grid's h
+    extensions: [U0M, ASM, TAK]
+    hdx: {continuous: 20, eulerian: "512/15"}   # which grid hdx of each scheme
+  slip_fits:            # v = a h^2 + b h per scheme x extension over the grid's h (stationary runs only)
+    extensions: [U0M, ASM, TAK, TAKR]
+    hdx: {continuous: 20, eulerian: "512/15", lagrangian: 2}

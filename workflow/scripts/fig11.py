@@ -1,0 +1,10 @@
+"""Fig. 11: continuous ASM h=1/20: mu*Lap u at the first and the last step (sphcore.plots.fig11)."""
+import sys
+
+from sphcore import analysis, plots
+
+sm = snakemake  # noqa: F821  (injected by Snakemake)
+sys.stderr = open(sm.log[0], "w")
+runs = analysis.load_runs(sm.input.runs)
+with plots.style(sm.input.rc):
+    plots.save(plots.fig11(runs, **sm.params.opts), sm.output.pdf, sm.output.png)

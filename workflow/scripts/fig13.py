@@ -1,0 +1,10 @@
+"""Fig. 13: continuous ASM: velocity at the wall against time, eq. (32) residual slips (sphcore.plots.fig13)."""
+import sys
+
+from sphcore import analysis, plots
+
+sm = snakemake  # noqa: F821  (injected by Snakemake)
+sys.stderr = open(sm.log[0], "w")
+runs = analysis.load_runs(sm.input.runs)
+with plots.style(sm.input.rc):
+    plots.save(plots.fig13(runs, **sm.params.opts), sm.output.pdf, sm.output.png)

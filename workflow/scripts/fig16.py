@@ -1,0 +1,10 @@
+"""Fig. 16: eulerian ASM: |u - u*| at the stationary state, several h (sphcore.plots.fig16)."""
+import sys
+
+from sphcore import analysis, plots
+
+sm = snakemake  # noqa: F821  (injected by Snakemake)
+sys.stderr = open(sm.log[0], "w")
+runs = analysis.load_runs(sm.input.runs)
+with plots.style(sm.input.rc):
+    plots.save(plots.fig16(runs, **sm.params.opts), sm.output.pdf, sm.output.png)
