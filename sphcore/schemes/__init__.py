@@ -7,6 +7,10 @@ def solve(p, kernel, ext, scene, progress=None):
     from . import column, continuous, eulerian
 
     if p.scheme == "lagrangian":
+        if p.model == "rows":  # exact reduction of the particle solver for this scene
+            from . import lagrangian_rows
+
+            return lagrangian_rows.solve(p, kernel, ext, scene, progress)
         from . import lagrangian
 
         return lagrangian.solve(p, kernel, ext, scene, progress)
