@@ -22,7 +22,6 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .schemes.linear import band_matvec
 
 REGISTRY = {
     "euler": ("continuous", "eulerian"),
@@ -73,7 +72,7 @@ def _record(k, t, uw_b, lw_b, uw_t, lw_t, head, tail, n_tail, stride):
     return n_tail + 1, stride
 
 
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)
 def euler_chunk(band, c, u, k, n_tail, stride, head, tail, last, snaps, snap_steps, dt, mu, rho, gradp,
                 tol, max_steps, growth_bound, first_step_only, wb_idx, wb_w, wt_idx, wt_w, lap_b, lap_t,
                 chunk_end):
@@ -85,10 +84,22 @@ def euler_chunk(band, c, u, k, n_tail, stride, head, tail, last, snaps, snap_ste
     (2, diverged; the last finite state is kept). Code -1: the chunk ended, call
     again with the returned (u, k, n_tail, stride) to go on. `u` is updated in place.
     Returns lap (= mu <Lap u>), k, code, residual, n_tail, stride.
+
+    The banded product is written out here rather than calling the parallel
+    `band_matvec`: a cached function that calls a parallel one from another
+    function segfaults when loaded from the cache (numba issue #8578).
     """
-    n = u.shape[0]
+    n, width = band.shape
+    K = (width - 1) // 2
+    lap = np.empty(n)
     while True:
-        lap = mu * (band_matvec(band, u) + c)
+        for i in numba.prange(n):  # mu (A u + c), A banded; each row written by one thread
+            lo = max(0, K - i)
+            hi = min(width, n - i + K)
+            acc = 0.0
+            for q in range(lo, hi):
+                acc += band[i, q] * u[i + q - K]
+            lap[i] = mu * (acc + c[i])
         res = 0.0
         for i in range(n):
             r = abs(lap[i] - gradp)

@@ -36,7 +36,6 @@ import time
 
 import numba
 import numpy as np
-from numba import prange
 
 from .. import integrators, kernels, timestep
 from ..integrators import _record
@@ -64,11 +63,11 @@ def lattice_sum(delta, dy, kc, M):
     return acc, n
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(cache=True)
 def wall_values(val, u, s, x2, walls, kc, M, coef):
     """val_w = k_U U_B - k_m u(mirror row) - k_s (Shepard average of the fluid rows at w)."""
     wx2, wub, wdb, wyw, wsrc = walls
-    for w in prange(wx2.shape[0]):
+    for w in range(wx2.shape[0]):
         offset = s[wsrc[w]] if wsrc[w] >= 0 else 0.0
         mirror = u[wsrc[w]] if wsrc[w] >= 0 else 0.0
         shepard = 0.0
@@ -83,14 +82,18 @@ def wall_values(val, u, s, x2, walls, kc, M, coef):
         val[w] = coef[0] * wub[w] - coef[1] * mirror - coef[2] * shepard
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(cache=True)
 def row_laplacian(lap, gam, cnt, u, s, x2, walls, val, kc, M, J, coef, scale):
-    """lap_i = scale C S_i / (1 + r(Gamma_i - 1)) for every row (one thread per row);
-    gam_i = sum of E over fluid rows (self term included), cnt_i = terms evaluated."""
+    """lap_i = scale C S_i / (1 + r(Gamma_i - 1)) for every row;
+    gam_i = sum of E over fluid rows (self term included), cnt_i = terms evaluated.
+
+    Serial on purpose: a few hundred rows are less work than waking threads, and
+    the whole leap-frog loop can then stay one cached jitted function (a cached
+    function calling a parallel one segfaults on reload, numba issue #8578)."""
     wx2, wub, wdb, wyw, wsrc = walls
     n_rows = u.shape[0]
     tak, beta_max, renorm = coef[3], coef[4], coef[5]
-    for i in prange(n_rows):
+    for i in range(n_rows):
         ya, ua = x2[i], u[i]
         sf = 0.0
         g = 0.0
@@ -243,7 +246,6 @@ def solve(p, kernel, ext, scene, progress=None) -> RunResult:
     from .lagrangian import _check_kernel
 
     _check_kernel(kernel)
-    numba.set_num_threads(min(p.threads, numba.config.NUMBA_NUM_THREADS))
     rs = RowSystem(p, kernel, ext, scene)
     G = rs.gershgorin()
     dt, dt_bound, bounds = timestep.choose(p, scene, G, stages=2)
