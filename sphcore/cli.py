@@ -2,6 +2,7 @@
 
     python -m sphcore run --scheme S --extension E --h H --hdx R [options] --out FILE.nc
     python -m sphcore inspect FILE.nc
+    python -m sphcore warmup            # fill numba's cache before parallel jobs
 
 Numbers are plain decimals (0.05) or fractions (1/20, 512/15). A bad argument
 exits with status 2 and one line on stderr naming it: no traceback, no file.
@@ -78,13 +79,14 @@ FLAGS = {field: flag for flag, field, _ in RUN_OPTIONS} | {"out": "--out"}
 def _parser() -> _Parser:
     parser = _Parser(prog="sphcore", allow_abbrev=False,
                      description="SPH no-slip boundary study on plane Poiseuille flow.")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,inspect}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,inspect,warmup}")
     run = commands.add_parser("run", allow_abbrev=False, help="run one simulation, write one netCDF file")
     for flag, field, kwargs in RUN_OPTIONS:
         run.add_argument(flag, dest=field, default=argparse.SUPPRESS, **kwargs)
     run.add_argument("--out", required=True, help="output netCDF file")
     inspect = commands.add_parser("inspect", allow_abbrev=False, help="one-screen summary of a run file")
     inspect.add_argument("file")
+    commands.add_parser("warmup", help="compile every jitted loop into numba's cache (once, before parallel jobs)")
     return parser
 
 
@@ -190,6 +192,11 @@ def main(argv: list | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = _parser().parse_args(_glue_negative_values(argv))
+        if args.command == "warmup":
+            from .runner import warm_up_all
+
+            print("compiled: " + ", ".join(warm_up_all()))
+            return 0
         return _run(args, argv) if args.command == "run" else _inspect(args)
     except UsageError as exc:
         print(exc, file=sys.stderr)

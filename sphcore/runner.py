@@ -24,3 +24,18 @@ def run(p: RunParams, progress=None):
     result = schemes.solve(p, kernel, extensions.get(p.extension), scenes.from_params(p), progress)
     result.peak_memory_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return result
+
+
+def warm_up_all() -> list[str]:
+    """Compile every jitted loop once, in this process, into numba's cache.
+
+    The pipeline runs this before its parallel jobs: two processes compiling the
+    same parallel function at once can leave a cache that segfaults on load
+    (numba issue #10128). Returns what was compiled.
+    """
+    done = []
+    tiny = dict(extension="ADAMI", h=0.125, hdx=1.0, t_max=1e-3)
+    for scheme, model in (("eulerian", "particles"), ("lagrangian", "particles"), ("lagrangian", "rows")):
+        run(RunParams(scheme=scheme, model=model, L1=0.25, **tiny))
+        done.append(f"{scheme}/{model}")
+    return done
