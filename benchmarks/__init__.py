@@ -1,0 +1,1 @@
+"""Benchmarks, run as modules from the repository root (python -m benchmarks.NAME); not tests."""
