@@ -29,6 +29,12 @@ i.e. eq. (3) with F = 2 sigma_2 e (eq. 2) and the extension's affine form
 own particle's entries, so results are bitwise identical at any thread count.
 Arrays a parallel loop writes are passed as arguments of their own: numba 0.68
 silently drops a prange loop whose output array came out of a tuple unpacking.
+
+CACHE_NOTE: a cached function that is not ``parallel=True`` but calls one that
+is can segfault when loaded from the cache (numba issues #8578, #4807); the
+drivers that call the prange loops (`evaluate`, `leapfrog_chunk`) are therefore
+``parallel=True`` too (their only parallel loops are per-particle updates and an
+integer sum).
 """
 from __future__ import annotations
 
@@ -240,7 +246,7 @@ def build_ghosts(walls, fluid, layout):
                 k += 1
 
 
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)  # parallel: see CACHE_NOTE
 def evaluate(fluid, walls, work, ghosts, layout, grid, kc, coef, mu, lap):
     """Sort the fluid by cell, (re)build the wall values, write mu <Lap u> into lap.
 
@@ -287,7 +293,7 @@ def copy_fluid(dst, src):
 
 
 # -- time loop ---------------------------------------------------------------------
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)  # parallel: see CACHE_NOTE
 def leapfrog_chunk(cur, trial, lap, lap_t, system, work, run, snap_steps, record, k, n_tail, stride, chunk_end):
     """Kick-drift-kick on rho du/dt = mu <Lap u> - gradP from step k to chunk_end (SPEC 5).
 
@@ -309,6 +315,7 @@ def leapfrog_chunk(cur, trial, lap, lap_t, system, work, run, snap_steps, record
     m1, n_rows = layout.m1, layout.n_rows
     n = cur.x1.shape[0]
     half = 0.5 * dt / rho
+    period = grid.period
     pairs = 0
     while True:
         res = 0.0
@@ -332,14 +339,16 @@ def leapfrog_chunk(cur, trial, lap, lap_t, system, work, run, snap_steps, record
         if k >= max_steps:
             return cur, trial, lap, lap_t, k, 1, res, n_tail, stride, pairs
         copy_fluid(trial, cur)
-        for a in range(n):  # kick, drift
-            trial.u[a] += half * (lap[a] - gradp)
-            trial.x1[a] = wrap(trial.x1[a] + dt * trial.u[a], grid.period)
+        u = trial.u
+        x1 = trial.x1
+        for a in prange(n):  # kick, drift
+            u[a] += half * (lap[a] - gradp)
+            x1[a] = wrap(x1[a] + dt * u[a], period)
         pairs += evaluate(trial, walls, work, ghosts, layout, grid, kc, coef, mu, lap_t)
-        for a in range(n):  # kick
-            trial.u[a] += half * (lap_t[a] - gradp)
+        for a in prange(n):  # kick
+            u[a] += half * (lap_t[a] - gradp)
         for a in range(n):
-            if not np.isfinite(trial.u[a]) or abs(trial.u[a]) > growth:
+            if not np.isfinite(u[a]) or abs(u[a]) > growth:
                 return cur, trial, lap, lap_t, k, 2, res, n_tail, stride, pairs
         pairs += evaluate(trial, walls, work, ghosts, layout, grid, kc, coef, mu, lap_t)
         cur, trial = trial, cur
