@@ -3,7 +3,7 @@
 #
 #   snakemake -j2 all                 # everything (the default target)
 #   snakemake -j2 fig10               # one figure: results/figures/fig10.pdf and .png
-#   snakemake --report results/reports/report.html   # figures + captions in one HTML file
+#   snakemake --report results/report.html   # figures + captions in one HTML file
 #
 # config.yaml holds the physics, the sweep grid per scheme and what each
 # figure and table needs; it is validated against

@@ -44,12 +44,13 @@ eulerian:               # paper sec. VI: a fixed column of particles, none on th
   threads: 1
 
 lagrangian:             # paper sec. VII: 2D particles sliding in a periodic strip, leap-frog
-  enabled: false        # false: no lagrangian runs, and Fig. 17 has only its eulerian panel
+  enabled: true         # false: no lagrangian runs, and Fig. 17 has only its eulerian panel
   extensions: [U0M, ASM, TAK]
-  h: &h_2d ["1/10", "1/15", "1/20", "1/30"]
+  h: *h_1d
   hdx: [2]              # h/dx, the paper's 2
   integrators: [leapfrog]
-  L1: 1.0               # strip length along x1 (m); the paper's 1, narrower is cheaper
+  L1: 1.0               # strip length along x1 (m); the paper's 1 (h = 1/60, U0M: ~1 min on 2 threads)
+  model: particles      # particles (the 2D solver) | rows (its exact row reduction, much cheaper)
   threads: 2            # numba threads per run (Snakemake caps it at --cores)
 
 # -- what each figure needs (paper numbering, SPEC section 10) -------------------------
@@ -70,7 +71,7 @@ figures:
   fig17:                # slip vs h with fits; a lagrangian panel only if lagrangian.enabled
     panels:
       - {scheme: eulerian, extensions: [U0M, ASM, TAK], h: *h_1d, hdx: "512/15"}
-      - {scheme: lagrangian, extensions: [U0M, ASM, TAK], h: *h_2d, hdx: 2}
+      - {scheme: lagrangian, extensions: [U0M, ASM, TAK], h: *h_1d, hdx: 2}
 
 # -- what each table needs (SPEC section 7), results/tables/{name}.csv and .md ---------
 tables:

@@ -133,7 +133,8 @@ def _number(value, key) -> float:
 def run_params(run) -> RunParams:
     """The RunParams of one run (a dict scheme/extension/h/hdx/integrator) under config physics."""
     phys = config["physics"]
-    extra = {"L1": _number(config["lagrangian"]["L1"], "lagrangian.L1")} if run["scheme"] == "lagrangian" else {}
+    extra = {"L1": _number(config["lagrangian"]["L1"], "lagrangian.L1"),
+             "model": config["lagrangian"]["model"]} if run["scheme"] == "lagrangian" else {}
     return RunParams(scene=phys["scene"], scheme=run["scheme"], extension=run["extension"], h=run["h"],
                      hdx=run["hdx"], integrator=run["integrator"],
                      **{k: phys[k] for k in PHYSICS_FLAGS}, **extra)
@@ -293,7 +294,7 @@ def run_args(wildcards) -> list:
             f"--hdx={wildcards.hdx.replace('-', '/')}"]
     args += [f"{flag}={phys[key]}" for key, flag in PHYSICS_FLAGS.items()]
     if wildcards.scheme == "lagrangian":
-        args.append(f"--L1={config['lagrangian']['L1']}")
+        args += [f"--L1={config['lagrangian']['L1']}", f"--model={config['lagrangian']['model']}"]
     return args
 
 

@@ -62,6 +62,7 @@ $defs:
         items: {$ref: "#/$defs/integrator"}
       threads: {$ref: "#/$defs/threads"}
       L1: {$ref: "#/$defs/positive", default: 1.0, description: "strip length along x1 (m), lagrangian"}
+      model: {enum: [particles, rows], default: particles, description: "lagrangian solver"}
   one_run_figure:
     type: object
     additionalProperties: false
