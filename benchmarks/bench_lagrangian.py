@@ -143,12 +143,13 @@ def measure(ext_name: str, repeats: int) -> list[dict]:
     return rows
 
 
-def table(rows: list[dict], ext_name: str, repeats: int) -> str:
+def table(rows: list[dict], ext_name: str, repeats: int, load: float) -> str:
     lines = [
         f"# Lagrangian pair-loop throughput ({ext_name}, hdx = 2, L1 = 1)",
         "",
         f"One evaluation of mu <Lap u>, best of {repeats}; `{platform.processor() or platform.machine()}`, "
-        f"{os.cpu_count()} CPUs, numba {numba.__version__}, numpy {np.__version__}. "
+        f"{os.cpu_count()} CPUs (1-min load average {load:.2f} before the run: other processes share "
+        f"them), numba {numba.__version__}, numpy {np.__version__}. "
         "numba times include the cell sort and the wall values; numpy is given the pair list "
         "(its neighbour search is not timed). Pairs: fluid-fluid and fluid-wall within the cutoff, "
         "self excluded.",
@@ -173,8 +174,9 @@ def main(argv=None):
     ap.add_argument("--extension", default="ASM", choices=sorted(extensions.REGISTRY))
     ap.add_argument("--repeats", type=int, default=7)
     args = ap.parse_args(argv)
+    load = os.getloadavg()[0]
     lg.warm_up()
-    text = table(measure(args.extension, args.repeats), args.extension, args.repeats)
+    text = table(measure(args.extension, args.repeats), args.extension, args.repeats, load)
     print(text)
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(text)
