@@ -13,6 +13,10 @@ def check_combination(p: RunParams) -> None:
     if p.scheme == "continuous" and ext.singular_at_wall and p.integrator == "steady":
         raise ParameterError(f"integrator: steady is undefined for continuous {p.extension} "
                              "(singular at the wall node, paper sec. III.D)")
+    if p.scheme == "lagrangian":
+        from .schemes.lagrangian import check_kernel
+
+        check_kernel(kernels.make(p.kernel, p.kernel_dim, p.support))
     if p.h * p.support > 1.0:
         raise ParameterError(f"h: the support {p.support:g}h = {p.h * p.support:g} exceeds the channel width")
 

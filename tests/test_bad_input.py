@@ -46,6 +46,7 @@ CLI_CASES = [
     ("threads not an integer", {"--threads": "1.5"}, ["--threads", "1.5"]),
     ("wall layers zero", {"--wall-layers": "0"}, ["--wall-layers", "0"]),
     ("support too small", {"--support": "0.5"}, ["--support", "0.5"]),
+    ("1D kernel for the 2D scheme", {"--scheme": "lagrangian", "--kernel-dim": "1"}, ["--kernel-dim", "1"]),
     ("L1 negative", {"--L1": "-1", "--scheme": "lagrangian"}, ["--L1", "-1"]),
     ("snapshot after t_max", {"--t-max": "0.1", "--snapshot-times": "0.2"}, ["--snapshot-times"]),
     ("missing h", {"--h": None}, ["--h"]),

@@ -48,8 +48,10 @@ from . import lagrangian_kernels as lk
 from .column import growth_bound
 from .lagrangian_kernels import Consts, Fluid, Grid, Layout, Run, Walls
 
-#: cells are (R h / CELL_SPLIT[0]) x (R h / CELL_SPLIT[1]) or larger; (1, 1): cells >= R h
-CELL_SPLIT = (1, 1)
+#: cells are (R h / CELL_SPLIT[0]) x (R h / CELL_SPLIT[1]) or larger; (1, 1): cells >= R h.
+#: Sub-cells scan fewer candidates beyond the cutoff: 1.60e8 against 1.13e8 pairs/s/thread
+#: at h = 1/80 (results/reports/bench_lagrangian.md)
+CELL_SPLIT = (2, 3)
 
 
 @dataclasses.dataclass
@@ -93,7 +95,8 @@ class Lattice:
         return Walls(*(a.copy() for a in self.walls))
 
 
-def _check_kernel(kernel):
+def check_kernel(kernel):
+    """The jitted loops are written for the 2D Gaussian: refuse anything else, naming it."""
     if kernel.name != "gaussian":
         raise ParameterError(f"kernel: the lagrangian loops are written for the Gaussian, got {kernel.name!r}")
     if kernel.dim != 2:
@@ -129,7 +132,7 @@ def build(p, kernel, ext, scene, cell_split: tuple = CELL_SPLIT) -> Lattice:
     cell_split (s1, s2): cells at least R h/s1 wide and R h/s2 high; smaller cells
     scan fewer candidates beyond the cutoff (`benchmarks.bench_lagrangian`).
     """
-    _check_kernel(kernel)
+    check_kernel(kernel)
     N = p.n_cells
     dx = 1.0 / N
     h, R = p.h, kernel.support

@@ -243,9 +243,9 @@ class RowSystem:
 
 def solve(p, kernel, ext, scene, progress=None) -> RunResult:
     """The lagrangian scheme by rows: same physics, same dt, same stopping rule."""
-    from .lagrangian import _check_kernel
+    from .lagrangian import check_kernel
 
-    _check_kernel(kernel)
+    check_kernel(kernel)
     rs = RowSystem(p, kernel, ext, scene)
     G = rs.gershgorin()
     dt, dt_bound, bounds = timestep.choose(p, scene, G, stages=2)
