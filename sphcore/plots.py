@@ -265,16 +265,15 @@ def _slip_axes(ax, sub, extensions, panel_title):
     ax.set_xlabel("smoothing length h (m)")
     ax.set_ylabel("stationary slip at the wall (m/s)")
     ax.set_title(panel_title)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize="x-small")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1, fontsize="x-small")
 
 
 def slip_panels(ds, panels, title=""):
     """Slip against h, one panel per entry of `panels` (dicts with scheme,
     extensions, hdx, title), with the eq. (27) fits and eq. (32) for ASM."""
     plt = _matplotlib()
-    fig, axes = plt.subplots(1, len(panels), squeeze=False,
-                             figsize=(plt.rcParams["figure.figsize"][0] * (1 if len(panels) == 1 else 1.75),
-                                      plt.rcParams["figure.figsize"][1]))
+    width, height = plt.rcParams["figure.figsize"]
+    fig, axes = plt.subplots(1, len(panels), squeeze=False, figsize=(width * len(panels), height * 1.4))
     for ax, panel in zip(axes[0], panels):
         sub = _need(ds, scheme=panel["scheme"], extension=list(panel["extensions"]),
                     hdx_requested=panel.get("hdx"), integrator=panel.get("integrator"))
