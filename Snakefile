@@ -26,7 +26,7 @@ report: "workflow/report/workflow.rst"
 
 
 wildcard_constraints:
-    scene="poiseuille|poiseuille_startup|couette",
+    scene="poiseuille|poiseuille_startup|couette|plug",
     scheme="continuous|eulerian|lagrangian",
     extension="|".join(sph_extensions.REGISTRY),
     integrator="euler|steady|implicit|leapfrog",
@@ -37,6 +37,8 @@ wildcard_constraints:
 include: "workflow/rules/runs.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/tables.smk"
+include: "workflow/rules/cases.smk"
+include: "workflow/rules/reports.smk"
 
 
 rule all:
@@ -47,3 +49,4 @@ rule all:
         all_runs(),
         expand("results/figures/{fig}.{ext}", fig=FIGURES, ext=["pdf", "png"]),
         expand("results/tables/{table}.{ext}", table=TABLES, ext=["csv", "md"]),
+        expand("results/reports/{name}", name=REPORTS),

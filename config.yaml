@@ -13,7 +13,8 @@
 
 # -- physics and numerics, the same for every run (SPEC sections 1, 2, 5) --------
 physics:
-  scene: poiseuille     # poiseuille (the paper) | poiseuille_startup (u0 = 0) | couette
+  scene: poiseuille     # poiseuille (the paper) | poiseuille_startup (u0 = 0) | couette | plug (the
+                        # grid runs' scene; the reports below run the other scenes themselves)
   gradp: -9.8           # pressure gradient dP/dx1 (Pa/m); the paper's -9.8 drives the flow to +x1
   mu: 0.744             # dynamic viscosity (Pa s)
   rho: 1.0              # density (kg/m^3)
@@ -30,27 +31,30 @@ physics:
 # -- sweep grid of each scheme: every combination extensions x h x hdx x integrators
 #    is one run; `snakemake all` makes them all --------------------------------------
 continuous:             # paper sec. V: the SPH integrals by quadrature, nodes on the walls
-  extensions: [U0M, ASM, TAK, TAKR]          # boundary extensions (TAK runs its first step only)
+  extensions: [U0M, ASM, TAK, TAKR, TAKC]    # boundary extensions (TAK runs its first step only);
+                        # ADAMI works here too but its nested Shepard quadrature costs ~24 s at h = 1/60
   h: &h_1d ["1/10", "1/15", "1/20", "1/30", "1/40", "1/60"]   # smoothing lengths (m)
   hdx: [20]             # h/dq, the quadrature node spacing (cheap: h = 1/60 takes ~0.4 s)
-  integrators: [euler]  # euler (the paper) | steady (direct solve) | implicit (backward Euler)
+  integrators: [euler, implicit, steady]  # euler (the paper) | implicit (backward Euler) | steady (direct
+                        # solve); all three feed the speed_vs_error report, the figures use euler
   threads: 1            # numba threads per run
 
 eulerian:               # paper sec. VI: a fixed column of particles, none on the walls
-  extensions: [U0M, ASM, TAK, TAKR]
+  extensions: [U0M, ASM, TAK, TAKR, TAKC, ADAMI]   # TAKC, ADAMI: beyond the paper
   h: *h_1d
   hdx: [20, "512/15"]   # h/dx; 512/15 is the paper's (Fig. 15); 1/dx = round(hdx/h)
-  integrators: [euler]
+  integrators: [euler, implicit, steady]
   threads: 1
 
 lagrangian:             # paper sec. VII: 2D particles sliding in a periodic strip, leap-frog
   enabled: true         # false: no lagrangian runs, and Fig. 17 has only its eulerian panel
-  extensions: [U0M, ASM, TAK]
+  extensions: [U0M, ASM, TAK, TAKR, TAKC, ADAMI]
   h: *h_1d
   hdx: [2]              # h/dx, the paper's 2
   integrators: [leapfrog]
   L1: 1.0               # strip length along x1 (m); the paper's 1 (h = 1/60, U0M: ~1 min on 2 threads)
-  model: particles      # particles (the 2D solver) | rows (its exact row reduction, much cheaper)
+  model: rows           # particles (the 2D solver) | rows (its exact row reduction: the same u to
+                        # 4e-15, 102x cheaper at h = 1/60; results/reports/bench_models.md)
   threads: 2            # numba threads per run (Snakemake caps it at --cores)
 
 # -- what each figure needs (paper numbering, SPEC section 10) -------------------------
@@ -70,8 +74,8 @@ figures:
   fig16: {scheme: eulerian, extension: ASM, h: *h_paper, hdx: "512/15"}  # eulerian ASM |u - u*|
   fig17:                # slip vs h with fits; a lagrangian panel only if lagrangian.enabled
     panels:
-      - {scheme: eulerian, extensions: [U0M, ASM, TAK], h: *h_1d, hdx: "512/15"}
-      - {scheme: lagrangian, extensions: [U0M, ASM, TAK], h: *h_1d, hdx: 2}
+      - {scheme: eulerian, extensions: [U0M, ASM, TAK, TAKC, ADAMI], h: *h_1d, hdx: "512/15"}
+      - {scheme: lagrangian, extensions: [U0M, ASM, TAK, TAKC, ADAMI], h: *h_1d, hdx: 2}
 
 # -- what each table needs (SPEC section 7), results/tables/{name}.csv and .md ---------
 tables:
@@ -85,5 +89,56 @@ tables:
     extensions: [U0M, ASM, TAK]
     hdx: {continuous: 20, eulerian: "512/15"}   # which grid hdx of each scheme
   slip_fits:            # v = a h^2 + b h per scheme x extension over the grid's h (stationary runs only)
-    extensions: [U0M, ASM, TAK, TAKR]
+    extensions: [U0M, ASM, TAK, TAKR, TAKC, ADAMI]
     hdx: {continuous: 20, eulerian: "512/15", lagrangian: 2}
+
+# -- reports beyond the paper (issue 5), results/reports/ --------------------------------
+# speed_vs_error uses every grid run above. The other reports run "cases", each one
+# netCDF file results/runs/cases/{group}/{name}.nc; a case is any set of RunParams
+# options (the CLI's, '_' for '-') on top of `physics`.
+reports:
+  stability:
+    cases:              # name: options, expect (the outcome that must come out), measure
+      tak_hdx512-15:          {scheme: eulerian, extension: TAK, h: "1/20", hdx: "512/15", expect: converged}
+      tak_hdx64:              {scheme: eulerian, extension: TAK, h: "1/20", hdx: 64, expect: converged}
+      tak_hdx512-15_no_bound: {scheme: eulerian, extension: TAK, h: "1/20", hdx: "512/15", stability_bound: false,
+                               t_max: 0.2, expect: diverged}
+      tak_hdx64_no_bound:     {scheme: eulerian, extension: TAK, h: "1/20", hdx: 64, stability_bound: false,
+                               t_max: 0.2, expect: diverged}
+      plug_continuous_U0M:    {scheme: continuous, extension: U0M, h: "1/20", hdx: 20, scene: plug, u_plug: 1.0,
+                               expect: converged, measure: wall_laplacian}   # eq. (14): -jump M0/h^2
+      plug_continuous_ASM:    {scheme: continuous, extension: ASM, h: "1/40", hdx: 20, scene: plug, u_plug: 1.0,
+                               expect: converged, measure: wall_laplacian}   # ASM doubles the jump
+      plug_eulerian_U0M:      {scheme: eulerian, extension: U0M, h: "1/20", hdx: 20, scene: plug, u_plug: 1.0,
+                               expect: converged}
+      smallest_h_continuous:  {scheme: continuous, extension: U0M, h: "1/120", hdx: 20, expect: converged}
+      smallest_h_eulerian:    {scheme: eulerian, extension: U0M, h: "1/120", hdx: 20, expect: converged}
+      large_hdx_eulerian:     {scheme: eulerian, extension: ASM, h: "1/60", hdx: 64, expect: converged}
+      long_lagrangian:        {scheme: lagrangian, extension: ASM, h: "1/20", hdx: 2, model: particles, L1: 1.0,
+                               tol: 1.0e-9, t_max: 1.0, snapshot_times: [0.25, 0.5, 0.75], expect: t_max,
+                               measure: row_std}
+    dt_limit:           # dt = 0.9 and 1.1 x the exact explicit-Euler limit, from rest (u* would stop TAKR at once)
+      scheme: eulerian
+      extensions: [U0M, ASM, TAK, TAKR, TAKC, ADAMI]
+      h: "1/20"
+      hdx: 8
+      scene: poiseuille_startup
+  startup:              # Morris start-up from rest against the exact series
+    snapshot_times: [0.05, 0.1, 0.2]
+    runs:
+      - {scheme: continuous, extensions: [U0M, ASM, TAKC], h: &h_scene ["1/10", "1/20", "1/40"], hdx: 20}
+      - {scheme: eulerian, extensions: [U0M, ASM, TAK, TAKR, TAKC, ADAMI], h: *h_scene, hdx: 20}
+      - {scheme: lagrangian, extensions: [U0M, ASM, TAK], h: *h_scene, hdx: 2, options: {model: rows}}
+  couette:              # top wall at u_top: the p = 1 case of eq. (10)-(12)
+    u_top: 1.0
+    runs:
+      - {scheme: continuous, extensions: [U0M, ASM, TAK, TAKR], h: *h_scene, hdx: 20}
+      - {scheme: eulerian, extensions: [U0M, ASM, TAK, TAKR, ADAMI], h: *h_scene, hdx: 20}
+  tak_question:         # the paper's open question (sec. VII): what sets the Lagrangian TAK slip?
+    extensions: [TAK, ASM]
+    h: ["1/10", "1/20", "1/40"]
+    eulerian_hdx: [1.5, 2, 3, 4, 6, 8, 12, 20, "512/15", 64]   # steady solves
+    lagrangian_hdx: [2, 4, 8]                              # row model, to the stopping rule
+    particles_h: ["1/20"]                                  # the 2D particle solver at h/dx = 2
+    particles_L1: 0.25
+    tol: 1.0e-3

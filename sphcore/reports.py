@@ -8,8 +8,9 @@
 - :func:`stability_table`: each hard case with its outcome, the expected one,
   steps, dt and the bound that set it, and the case's own measurement.
 
-Both take opened run Datasets (``sphcore.io.read``) so they are testable on
-small runs; the pipeline's scripts only glue files to them.
+They take opened run Datasets (``sphcore.io.read``) so they are testable on
+small runs; the plot functions return the figure for ``plots.save`` (which
+stamps the git commit) and the tables go through ``analysis.write_table``.
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from . import kernels, theory
+from . import kernels, plots, theory
 
 KEY = ("scheme", "extension", "h", "hdx", "integrator")
 
@@ -103,27 +104,10 @@ def stability_table(cases, datasets) -> pd.DataFrame:
     return pd.DataFrame([stability_row(c, ds) for c, ds in zip(cases, datasets)])
 
 
-def to_markdown(table: pd.DataFrame, header: str = "", floatfmt: str = ".4g") -> str:
-    """A GitHub Markdown table (no extra dependency), `header` as an HTML comment line."""
-    def cell(v):
-        if isinstance(v, float):
-            return format(v, floatfmt)
-        return str(v)
-
-    lines = [f"<!-- {header} -->"] if header else []
-    lines.append("| " + " | ".join(table.columns) + " |")
-    lines.append("|" + "---|" * len(table.columns))
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(index=False)]
-    return "\n".join(lines) + "\n"
-
-
-def plot_speed_vs_error(table: pd.DataFrame, path_stem, commit: str = "unknown"):
+def plot_speed_vs_error(table: pd.DataFrame):
     """Work-precision diagram: wall time against max|u - u*|, log-log, one curve per
     scheme x extension x integrator (points along h x hdx), the Pareto front drawn on top."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots._matplotlib()
 
     fig, ax = plt.subplots(figsize=(8, 5.5))
     markers = {"euler": "o", "implicit": "s", "steady": "^", "leapfrog": "D"}
@@ -139,8 +123,7 @@ def plot_speed_vs_error(table: pd.DataFrame, path_stem, commit: str = "unknown")
     ax.legend(fontsize=6, ncol=2, loc="upper right")
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    _savefig(fig, path_stem, commit)
-    plt.close(fig)
+    return fig
 
 
 def _scene(ds):
@@ -188,18 +171,10 @@ def couette_row(ds) -> dict:
             "slip_bottom": float(ds["slip_bottom"]), "stop_reason": ds.attrs["stop_reason"]}
 
 
-def _savefig(fig, path_stem, commit):
-    fig.savefig(f"{path_stem}.png", dpi=130, metadata={"Software": "sphcore", "Description": f"git {commit}"})
-    fig.savefig(f"{path_stem}.pdf", metadata={"Creator": "sphcore", "Subject": f"git {commit}"})
-
-
-def plot_startup(datasets, table: pd.DataFrame, path_stem, commit="unknown", show=("eulerian", "ASM")):
+def plot_startup(datasets, table: pd.DataFrame, show=("eulerian", "ASM")):
     """(a) start-up profiles of one run against the series at its snapshots;
     (b) error at t = 0.1 against h for every scheme x extension."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots._matplotlib()
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5))
     pick = [ds for ds in datasets if (ds.attrs["scheme"], ds.attrs["extension"]) == show]
@@ -224,17 +199,13 @@ def plot_startup(datasets, table: pd.DataFrame, path_stem, commit="unknown", sho
     b.legend(fontsize=7)
     b.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    _savefig(fig, path_stem, commit)
-    plt.close(fig)
+    return fig
 
 
-def plot_couette(datasets, table: pd.DataFrame, path_stem, commit="unknown"):
+def plot_couette(datasets, table: pd.DataFrame):
     """(a) mu*<Lap u> at t = 0 near the moving wall per extension (continuous, finest h),
     with U0M's predicted wall value -mu U_top 2 M1/h; (b) stationary top-wall slip against h."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots._matplotlib()
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5))
     cont = [ds for ds in datasets if ds.attrs["scheme"] == "continuous"]
@@ -261,8 +232,7 @@ def plot_couette(datasets, table: pd.DataFrame, path_stem, commit="unknown"):
     b.legend(fontsize=7)
     b.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    _savefig(fig, path_stem, commit)
-    plt.close(fig)
+    return fig
 
 
 def tak_question_table(datasets) -> pd.DataFrame:
@@ -280,14 +250,11 @@ def tak_question_table(datasets) -> pd.DataFrame:
     return pd.DataFrame(rows).sort_values(["scheme", "extension", "h", "hdx"]).reset_index(drop=True)
 
 
-def plot_tak_question(table: pd.DataFrame, path_stem, commit="unknown"):
+def plot_tak_question(table: pd.DataFrame):
     """Diagnostic figure of the Lagrangian TAK residual: (a) slip against h/dx at each h,
     eulerian (lines) and lagrangian (markers), ASM beside it; (b) TAK slip / dx^2 against
     h/dx: the curves for all h collapse, so TAK's slip is a dx effect, ASM's an h effect."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = plots._matplotlib()
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11.5, 4.6))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -322,5 +289,4 @@ def plot_tak_question(table: pd.DataFrame, path_stem, commit="unknown"):
     for ax in (a, b):
         ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    _savefig(fig, path_stem, commit)
-    plt.close(fig)
+    return fig

@@ -59,3 +59,30 @@ tables:
   slip_fits:
     extensions: [U0M, ASM, TAK, TAKR]
     hdx: {continuous: 6, eulerian: 6, lagrangian: 2}
+
+reports:              # one case of each kind, tiny
+  stability:
+    cases:
+      tak_no_bound: {scheme: eulerian, extension: TAK, h: "1/10", hdx: 12, stability_bound: false, t_max: 0.2,
+                     expect: diverged}
+      plug: {scheme: continuous, extension: U0M, h: "1/10", hdx: 6, scene: plug, u_plug: 0.5, expect: converged,
+             measure: wall_laplacian}
+      long_lagrangian: {scheme: lagrangian, extension: ASM, h: "1/10", hdx: 2, model: particles, L1: 0.2,
+                        tol: 1.0e-9, t_max: 0.05, expect: t_max, measure: row_std}
+    dt_limit: {scheme: eulerian, extensions: [ASM, TAK], h: "1/10", hdx: 6, scene: poiseuille_startup}
+  startup:
+    snapshot_times: [0.05, 0.1]
+    runs:
+      - {scheme: eulerian, extensions: [ASM], h: ["1/10", "1/15"], hdx: 6}
+  couette:
+    u_top: 0.7
+    runs:
+      - {scheme: continuous, extensions: [U0M, ASM], h: ["1/10"], hdx: 6}
+  tak_question:
+    extensions: [TAK]
+    h: ["1/10"]
+    eulerian_hdx: [2, 6]
+    lagrangian_hdx: [2]
+    particles_h: ["1/10"]
+    particles_L1: 0.2
+    tol: 1.0e-3

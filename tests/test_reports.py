@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import sphcore
-from sphcore import RunParams, io, reports
+from sphcore import RunParams, io, plots, reports
 
 
 def test_pareto_front_keeps_only_undominated_points():
@@ -57,13 +57,6 @@ def test_a_diverged_run_is_reported_and_holds_no_nan(tmp_path):
     io.write(sphcore.run(p), tmp_path / "tak.nc")
     row = reports.stability_row({"name": "tak", "expect": "diverged"}, io.read(tmp_path / "tak.nc"))
     assert row["outcome"] == "diverged" and row["ok"] == 1 and row["any_nan"] == 0
-
-
-def test_markdown_has_a_header_comment_and_one_line_per_row():
-    import pandas as pd
-    md = reports.to_markdown(pd.DataFrame({"a": [1.0, 2.5], "b": ["x", "y"]}), header="made by test")
-    lines = md.strip().splitlines()
-    assert lines[0] == "<!-- made by test -->" and len(lines) == 5
 
 
 def test_startup_error_against_the_morris_series_is_small_and_shrinks_with_h(tmp_path):
@@ -121,5 +114,5 @@ def test_tak_residual_slip_is_a_dx_effect(tmp_path):
     assert e[(1 / 20, 2.0)] / e[(1 / 20, 20.0)] > 40
     lag = float(t[t.scheme == "lagrangian"]["slip"].iloc[0])
     assert lag == pytest.approx(e[(1 / 20, 2.0)], rel=5e-3)
-    reports.plot_tak_question(t, tmp_path / "fig")
+    plots.save(reports.plot_tak_question(t), tmp_path / "fig.pdf", tmp_path / "fig.png")
     assert (tmp_path / "fig.png").stat().st_size > 10000

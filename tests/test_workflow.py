@@ -62,6 +62,28 @@ def frac_label(text) -> str:
     return str(text).replace("/", "-")
 
 
+REPORT_FIGURES = ["speed_vs_error", "startup", "couette", "tak_question"]
+REPORT_TABLES = ["speed_vs_error", "stability", "startup", "couette", "tak_question"]
+
+
+def expected_cases(cfg) -> set:
+    """The report case files of the CI config (workflow/rules/reports.smk names them)."""
+    rep = cfg["reports"]
+    out = {f"stability/{name}" for name in rep["stability"]["cases"]}
+    lim = rep["stability"]["dt_limit"]
+    out |= {f"stability/dt{f}_{lim['scheme']}_{e}" for e in lim["extensions"] for f in ("0.9", "1.1")}
+    for group in ("startup", "couette"):
+        out |= {f"{group}/{b['scheme']}_{e}_h{frac_label(h)}" for b in rep[group]["runs"]
+                for e in b["extensions"] for h in b["h"]}
+    tq = rep["tak_question"]
+    for e in tq["extensions"]:
+        for h in tq["h"]:
+            out |= {f"tak/eulerian_{e}_h{frac_label(h)}_hdx{frac_label(x)}" for x in tq["eulerian_hdx"]}
+            out |= {f"tak/rows_{e}_h{frac_label(h)}_hdx{frac_label(x)}" for x in tq["lagrangian_hdx"]}
+        out |= {f"tak/particles_{e}_h{frac_label(h)}_hdx2" for h in tq["particles_h"]}
+    return {f"results/runs/cases/{c}.nc" for c in out}
+
+
 def expected_runs(cfg) -> set:
     """The run files the CI config implies: the grids plus what figures and tables select."""
     runs = set()
@@ -132,12 +154,20 @@ def test_every_expected_output_exists_and_opens(built, cfg):
         assert md.read_text().startswith("<!-- made by sphcore ")
         assert len(analysis.read_table(csv)) > 0
     made = {p.relative_to(workdir).as_posix() for p in (workdir / "results/runs").rglob("*.nc")}
-    assert made == expected_runs(cfg)
+    assert {p for p in made if "/cases/" not in p} == expected_runs(cfg)
+    assert {p for p in made if "/cases/" in p} == expected_cases(cfg)
+    for name in REPORT_FIGURES:
+        with Image.open(workdir / f"results/reports/{name}.png") as image:
+            image.load()
+            assert re.fullmatch(r"git ([0-9a-f]{40}|unknown)( \(dirty\))?", image.info["Description"])
+        assert (workdir / f"results/reports/{name}.pdf").read_bytes().startswith(b"%PDF")
+    for name in REPORT_TABLES:
+        assert (workdir / f"results/reports/{name}.csv").read_text().startswith("# made by sphcore ")
 
 
 def test_every_run_file_meets_the_data_contract(built, cfg):
     workdir, _ = built
-    paths = sorted((workdir / "results/runs").rglob("*.nc"))
+    paths = sorted(p for p in (workdir / "results/runs").rglob("*.nc") if "cases" not in p.parts)
     assert paths
     for path in paths:
         ds = io.read(path)  # raises if a SPEC-8 name is missing
@@ -158,6 +188,57 @@ def test_every_run_file_meets_the_data_contract(built, cfg):
         rel = path.relative_to(workdir / "results/runs").with_suffix("")
         assert (workdir / "results/benchmarks/runs" / rel.with_suffix(".tsv")).exists()
         assert "sphcore run" in (workdir / "results/logs/runs" / rel.with_suffix(".log")).read_text()
+
+
+def test_report_cases_meet_the_contract_and_the_stability_table_holds(built, cfg):
+    workdir, _ = built
+    for path in sorted((workdir / "results/runs/cases").rglob("*.nc")):
+        ds = io.read(path)
+        for name, var in ds.variables.items():
+            if np.issubdtype(var.dtype, np.floating):
+                assert not np.isnan(var.values).any(), (path, name)
+    table = analysis.read_table(workdir / "results/reports/stability.csv")
+    assert len(table) == len([c for c in expected_cases(cfg) if "/stability/" in c])
+    assert (table["ok"] == 1).all(), table[table["ok"] == 0][["case", "outcome", "expected"]]
+    assert "diverged" in set(table["outcome"]) and table["any_nan"].sum() == 0
+    plug = table[table["case"] == "plug"].iloc[0]
+    assert plug["measured"] == pytest.approx(plug["theory"], rel=1e-9)  # eq. (14), the 1/h^2 term
+    speed = analysis.read_table(workdir / "results/reports/speed_vs_error.csv")
+    assert len(speed) == len(expected_runs(cfg)) and not speed[["wall_time_s", "bench_s", "max_rss_mb"]].isna().any().any()
+
+
+def test_killed_pipeline_completes_with_rerun_incomplete(built, tmp_path):
+    """SIGKILL the whole snakemake process group while a run is in flight: no run file is left
+    half-written, and `snakemake --unlock; snakemake all --rerun-incomplete` then completes (issue 6)."""
+    import os
+    import signal
+
+    workdir, _ = built
+    victims = sorted((workdir / "results/runs/poiseuille/eulerian").rglob("*.nc"))
+    for path in victims:
+        path.unlink()
+    cmd = [sys.executable, "-m", "snakemake", "all", "-j1", "--snakefile", str(ROOT / "Snakefile"),
+           "--directory", str(workdir), "--configfile", str(CI_CONFIG)]
+    proc = subprocess.Popen(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    deadline = time.time() + 120
+    try:
+        for line in proc.stdout:  # wait until a simulate job has started
+            if "rule simulate:" in line or time.time() > deadline:
+                break
+        time.sleep(1.0)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    for path in victims:  # none half-written: each is either absent or a complete, readable file
+        if path.exists():
+            io.read(path)
+    # a SIGKILLed snakemake cannot remove its lock: --unlock first (README, "A killed run")
+    assert snakemake(workdir, "--unlock").returncode == 0
+    done = snakemake(workdir, "all", "-j2", "--rerun-incomplete")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert all(p.exists() for p in victims)
+    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))
 
 
 def test_all_again_is_a_no_op(built):
@@ -197,7 +278,7 @@ def test_deleting_one_run_reruns_it_and_only_what_uses_it(built):
     victim.unlink()
     proc = snakemake(workdir, "all", "-n")
     expected = {"simulate": 1, "fig10": 1, "fig12": 1, "fig13": 1, "fig14": 1,
-                "first_step_slip": 1, "slip_fits": 1, "all": 1}
+                "first_step_slip": 1, "slip_fits": 1, "speed_vs_error": 1, "all": 1}
     assert job_counts(proc.stdout + proc.stderr) == expected
     proc = snakemake(workdir, "all", "-j2")
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -224,7 +305,9 @@ def test_editing_plot_code_reruns_figures_not_simulations(built, tmp_path):
     with open(clone / "sphcore" / "theory.py", "a") as f:
         f.write("\n# an edit to the simulation code\n")
     counts = job_counts(_out(snakemake(workdir, "all", "-n", snakefile=clone / "Snakefile")))
-    assert counts.get("simulate") == len(list((workdir / "results/runs").rglob("*.nc")))
+    runs = list((workdir / "results/runs").rglob("*.nc"))
+    assert counts.get("simulate") == len([p for p in runs if "cases" not in p.parts])
+    assert counts.get("simulate_case") == len([p for p in runs if "cases" in p.parts])
 
 
 def test_disabled_lagrangian_schedules_no_lagrangian_run(cfg, tmp_path):

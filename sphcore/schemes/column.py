@@ -112,6 +112,9 @@ def _implicit(op, p, scene, u0, dt_explicit, dt_bound, first_step_only, progress
             break
         if steps * dt >= p.t_max - 1e-12 * dt:
             break
+        if first_step_only and steps == 1:
+            code = 3
+            break
         u_new, info = lapack.dgbtrs(lu, K, K, u + forcing, piv)
         if info != 0 or not np.all(np.isfinite(u_new)) or np.max(np.abs(u_new)) > bound:
             code = 2

@@ -56,6 +56,7 @@ POST_FILES = ("plots.py", "analysis.py", "reports.py")
 SIM_HASH = _hash_files([p for p in [*SPH.glob("*.py"), *SPH.glob("schemes/*.py")]
                         if p.relative_to(SPH).as_posix() not in POST_FILES])
 POST_HASH = _hash_files([SPH / name for name in ("plots.py", "analysis.py")])
+REPORT_HASH = _hash_files([SPH / name for name in ("reports.py", "analysis.py", "plots.py")])
 ALL_HASH = _hash_files([*SPH.glob("*.py"), *SPH.glob("schemes/*.py")])
 MATPLOTLIBRC = str(BASEDIR / "workflow" / "matplotlibrc")
 

@@ -114,6 +114,24 @@ $defs:
       eulerian: {$ref: "#/$defs/hdx"}
       lagrangian: {$ref: "#/$defs/hdx"}
 
+  scene_report:
+    type: object
+    required: [runs]
+    properties:
+      runs:
+        type: array
+        minItems: 1
+        items:
+          type: object
+          additionalProperties: false
+          required: [scheme, extensions, h, hdx]
+          properties:
+            scheme: {$ref: "#/$defs/scheme"}
+            extensions: {$ref: "#/$defs/extension_list"}
+            h: {$ref: "#/$defs/h_list"}
+            hdx: {$ref: "#/$defs/hdx"}
+            options: {type: object}
+
 type: object
 additionalProperties: false
 required: [physics, continuous, eulerian, lagrangian, figures, tables]
@@ -123,7 +141,7 @@ properties:
     additionalProperties: false
     required: [gradp, mu, rho, tol, t_max, kernel]
     properties:
-      scene: {enum: [poiseuille, poiseuille_startup, couette], default: poiseuille}
+      scene: {enum: [poiseuille, poiseuille_startup, couette, plug], default: poiseuille}
       gradp: {type: number, description: "pressure gradient (Pa/m)"}
       mu: {type: number, exclusiveMinimum: 0, description: "dynamic viscosity (Pa s)"}
       rho: {type: number, exclusiveMinimum: 0, description: "density (kg/m^3)"}
@@ -211,3 +229,48 @@ properties:
         properties:
           extensions: {$ref: "#/$defs/extension_list"}
           hdx: {$ref: "#/$defs/hdx_per_scheme"}
+  reports:
+    description: "issue 5 reports; each case's options are checked against sphcore.RunParams"
+    type: object
+    additionalProperties: false
+    required: [stability, startup, couette, tak_question]
+    properties:
+      stability:
+        type: object
+        additionalProperties: false
+        required: [cases, dt_limit]
+        properties:
+          cases:
+            type: object
+            additionalProperties:
+              type: object
+              required: [scheme, extension, h, hdx, expect]
+              properties:
+                scheme: {$ref: "#/$defs/scheme"}
+                extension: {$ref: "#/$defs/extension"}
+                h: {$ref: "#/$defs/h"}
+                hdx: {$ref: "#/$defs/hdx"}
+                expect: {enum: [converged, t_max, diverged, first_step_only]}
+                measure: {enum: [none, wall_laplacian, row_std], default: none}
+          dt_limit:
+            type: object
+            required: [scheme, extensions, h, hdx]
+            properties:
+              scheme: {enum: [continuous, eulerian]}
+              extensions: {$ref: "#/$defs/extension_list"}
+              h: {$ref: "#/$defs/h"}
+              hdx: {$ref: "#/$defs/hdx"}
+      startup: {$ref: "#/$defs/scene_report"}
+      couette: {$ref: "#/$defs/scene_report"}
+      tak_question:
+        type: object
+        additionalProperties: false
+        required: [extensions, h, eulerian_hdx, lagrangian_hdx, particles_h, particles_L1, tol]
+        properties:
+          extensions: {$ref: "#/$defs/extension_list"}
+          h: {$ref: "#/$defs/h_list"}
+          eulerian_hdx: {$ref: "#/$defs/hdx_list"}
+          lagrangian_hdx: {$ref: "#/$defs/hdx_list"}
+          particles_h: {$ref: "#/$defs/h_list"}
+          particles_L1: {$ref: "#/$defs/positive"}
+          tol: {$ref: "#/$defs/positive"}
