@@ -35,7 +35,7 @@ from sphcore.schemes import lagrangian_kernels as lk
 
 OUT = Path("results/reports/bench_lagrangian.md")
 H = (1 / 40, 1 / 80)
-SPLITS = {"cells >= R h (default)": lg.CELL_SPLIT, "sub-cells R h/2 x R h/3": (2, 3)}
+SPLITS = {"cells >= R h": (1, 1), "sub-cells R h/2 x R h/3 (default)": lg.CELL_SPLIT}
 
 
 @dataclasses.dataclass

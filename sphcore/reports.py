@@ -105,23 +105,29 @@ def stability_table(cases, datasets) -> pd.DataFrame:
 
 
 def plot_speed_vs_error(table: pd.DataFrame):
-    """Work-precision diagram: wall time against max|u - u*|, log-log, one curve per
-    scheme x extension x integrator (points along h x hdx), the Pareto front drawn on top."""
+    """Work-precision diagram: wall time against max|u - u*|, log-log, one panel per scheme,
+    one curve per extension x integrator (points along h x hdx); the Pareto front of all
+    runs (no run both cheaper and more accurate) drawn on every panel."""
     plt = plots._matplotlib()
-
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    schemes = [s for s in ("continuous", "eulerian", "lagrangian") if s in set(table["scheme"])]
+    fig, axes = plt.subplots(1, len(schemes), figsize=(5.2 * len(schemes), 4.8), sharex=True, sharey=True,
+                             squeeze=False)
     markers = {"euler": "o", "implicit": "s", "steady": "^", "leapfrog": "D"}
-    for (scheme, ext, integ), group in table.groupby(["scheme", "extension", "integrator"]):
-        g = group.sort_values("err_max")
-        ax.loglog(g["err_max"], g["wall_time_s"], marker=markers.get(integ, "x"), ms=4, lw=0.8, alpha=0.8,
-                  label=f"{scheme} {ext} {integ}")
+    colors = dict(zip(("U0M", "ASM", "TAK", "TAKR", "TAKC", "ADAMI"), plt.rcParams["axes.prop_cycle"].by_key()["color"]))
     front = table[table["pareto"] == 1].sort_values("err_max")
-    ax.loglog(front["err_max"], front["wall_time_s"], "k-", lw=2.5, alpha=0.35, label="Pareto front")
-    ax.set_xlabel(r"stationary error $\max|u-u^*|$ (m/s)")
-    ax.set_ylabel("wall time of the solve (s)")
-    ax.set_title("Speed against error (each point one h, h/dx)")
-    ax.legend(fontsize=6, ncol=2, loc="upper right")
-    ax.grid(True, which="both", alpha=0.3)
+    for ax, scheme in zip(axes[0], schemes):
+        for (ext, integ), group in table[table.scheme == scheme].groupby(["extension", "integrator"]):
+            g = group.sort_values("h")
+            ax.loglog(g["err_max"], g["wall_time_s"], marker=markers.get(integ, "x"), ms=4, lw=0.8, alpha=0.85,
+                      color=colors.get(ext, "k"), label=f"{ext} {integ}")
+        ax.loglog(front["err_max"], front["wall_time_s"], "k-", lw=2.5, alpha=0.3, label="Pareto front (all)")
+        ax.set_title(f"{scheme}", fontsize=10)
+        ax.set_xlabel(r"stationary error $\max|u-u^*|$ (m/s)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=6, ncol=2, loc="lower left")
+    axes[0][0].set_ylabel("wall time of the solve (s)")
+    fig.suptitle("Speed against error: each point one (h, h/dx); lines join the h of one extension x integrator",
+                 fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -276,6 +282,13 @@ def plot_tak_question(table: pd.DataFrame):
                     if ext == "TAK":
                         b.semilogx(g["hdx"], g["slip_over_dx2"], marker, color=col, mfc="none")
         a.axhline(float(table[table.h == h]["eq32"].iloc[0]), color=col, ls=":", lw=0.8)
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+    for ax in (a, b):
+        ax.xaxis.set_major_locator(FixedLocator(sorted(table["hdx"].round(2).unique())))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.tick_params(axis="x", labelsize=7)
     a.axvline(2.0, color="grey", lw=0.6)
     a.text(2.05, a.get_ylim()[0] * 2, "paper's lagrangian h/dx = 2", fontsize=7, rotation=90, color="grey")
     a.set_xlabel("h/dx")

@@ -90,6 +90,7 @@ def _implicit(op, p, scene, u0, dt_explicit, dt_bound, first_step_only, progress
     dt = C_IMPLICIT / (math.pi ** 2 * scene.nu)
     K, n = op.half_bandwidth, op.n
     lapack.dgbtrf(np.zeros((4, 3)), 1, 1)  # load LAPACK outside the timing
+    op.apply(u0)  # start numba's thread pool outside the timing
     t0 = time.perf_counter()
     ab = np.zeros((3 * K + 1, n))  # gbtrf layout with K extra rows for the fill-in
     for o in range(-K, K + 1):
@@ -143,11 +144,12 @@ def _implicit(op, p, scene, u0, dt_explicit, dt_bound, first_step_only, progress
 
 def _steady(op, p, scene, u0, *_):
     solve_banded((1, 1), np.ones((3, 3)), np.ones(3))  # load LAPACK outside the timing
+    lap0 = p.mu * op.apply(u0)  # also starts numba's thread pool (~0.15 s) outside the timing
     t0 = time.perf_counter()
     u = op.solve(scene.gradp / p.mu - op.c)
     lap = p.mu * op.apply(u)
     wall_time = time.perf_counter() - t0
-    series = np.array([_wall_row(op, 0.0, u0, p.mu * op.apply(u0)), _wall_row(op, np.inf, u, lap)])
+    series = np.array([_wall_row(op, 0.0, u0, lap0), _wall_row(op, np.inf, u, lap)])
     residual = float(np.max(np.abs(lap - scene.gradp)))
     return Trajectory(u, lap, 0, 0, residual, np.array([0.0, np.inf]), np.stack([u0, u]), series, 0.0,
                       "none (steady solve)", wall_time)
