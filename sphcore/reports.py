@@ -4,7 +4,7 @@
   integrator) with the solve's wall time, the Snakemake benchmark's seconds and
   peak memory, the stationary error max|u - u*|, the slip error |slip| (the
   exact answer has none) and the distance to the scheme's own stationary state;
-  :func:`pareto_front` marks the runs no other run beats in both time and error.
+  :func:`pareto_front` marks the converged runs no other converged run beats in both time and error.
 - :func:`stability_table`: each hard case with its outcome, the expected one,
   steps, dt and the bound that set it, and the case's own measurement.
 
@@ -53,7 +53,10 @@ def speed_vs_error_table(datasets, benchmarks) -> pd.DataFrame:
                             in steady and len(steady[k]) == len(r["u_final"]) else math.nan
                             for _, r in table.iterrows()]
     table = table.drop(columns="u_final")
-    table["pareto"] = pareto_front(table["wall_time_s"].to_numpy(), table["err_max"].to_numpy()).astype(int)
+    stationary = (table["stop_reason"] == "converged").to_numpy()  # first_step_only is no stationary answer
+    front = pareto_front(table["wall_time_s"].to_numpy()[stationary], table["err_max"].to_numpy()[stationary])
+    table["pareto"] = 0
+    table.loc[np.nonzero(stationary)[0][front], "pareto"] = 1
     return table.sort_values(list(KEY)).reset_index(drop=True)
 
 
@@ -105,10 +108,11 @@ def stability_table(cases, datasets) -> pd.DataFrame:
 
 
 def plot_speed_vs_error(table: pd.DataFrame):
-    """Work-precision diagram: wall time against max|u - u*|, log-log, one panel per scheme,
+    """Work-precision diagram of the converged runs: wall time against max|u - u*|, log-log, one panel per scheme,
     one curve per extension x integrator (points along h x hdx); the Pareto front of all
     runs (no run both cheaper and more accurate) drawn on every panel."""
     plt = plots._matplotlib()
+    table = table[table["stop_reason"] == "converged"]  # continuous TAK stops after one step
     schemes = [s for s in ("continuous", "eulerian", "lagrangian") if s in set(table["scheme"])]
     fig, axes = plt.subplots(1, len(schemes), figsize=(5.2 * len(schemes), 4.8), sharex=True, sharey=True,
                              squeeze=False)
