@@ -38,32 +38,11 @@ STATIONARY = ("converged",)
 # -- runs -----------------------------------------------------------------------
 
 def load_runs(paths) -> xr.Dataset:
-    """The run files `paths` as one Dataset along ``run``, built like
-    :func:`sphcore.io.open_runs` (same MultiIndex (scene, scheme, extension, h,
-    hdx), the other parameters and the outcome as coordinates along ``run``,
-    ``x2``/``t``/``t_wall`` the union of the runs' grids, NaN off a run's grid)
-    but from an explicit list, so that a figure reads exactly the files its
-    rule lists as input. Raises :class:`sphcore.io.RunFileError` on a bad file.
-    """
-    paths = sorted(pathlib.Path(p) for p in paths)
-    if not paths:
-        raise io.RunFileError("no run files given")
-    datasets = [io.read(p) for p in paths]
-    key = {name: ("run", [ds[name].item() for ds in datasets]) for name in io.RUN_KEY}
-    extra = {name: ("run", [_attr(ds, name) for ds in datasets]) for name in io.RUN_ATTRS}
-    stacked = xr.concat([ds.drop_vars(io.RUN_KEY) for ds in datasets], dim="run", data_vars="all",
-                        coords="minimal", join="outer", combine_attrs="drop_conflicts")
-    stacked = stacked.assign_coords(**key, **extra, path=("run", [str(p) for p in paths]))
-    for name in io.RUN_KEY:
-        stacked[name].attrs.update(datasets[0][name].attrs)
-    return stacked.set_index(run=list(io.RUN_KEY))
-
-
-def _attr(ds: xr.Dataset, name: str):
-    value = ds.attrs.get(name, -1)
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return ",".join(str(v) for v in np.atleast_1d(value)) if len(value) else ""
-    return value.item() if isinstance(value, np.generic) else value
+    """The run files `paths` as one Dataset along ``run`` (:func:`sphcore.io.stack_runs`:
+    the MultiIndex (scene, scheme, extension, h, hdx) of :func:`sphcore.io.open_runs`),
+    from an explicit list so that a figure reads exactly the files its rule lists.
+    Raises :class:`sphcore.io.RunFileError` on a bad file or an empty list."""
+    return io.stack_runs(paths)
 
 
 def select(ds: xr.Dataset, **coords) -> xr.Dataset:

@@ -292,6 +292,15 @@ def open_runs(folder) -> xr.Dataset:
     paths = sorted(folder.rglob("*.nc"))
     if not paths:
         raise RunFileError(f"{folder}: no run files (*.nc)")
+    return stack_runs(paths)
+
+
+def stack_runs(paths) -> xr.Dataset:
+    """The run files `paths` stacked along ``run`` as :func:`open_runs` describes
+    (the pipeline's figures read exactly the files their rule lists this way)."""
+    paths = sorted(pathlib.Path(p) for p in paths)
+    if not paths:
+        raise RunFileError("no run files given")
     runs = [read(p) for p in paths]
     key = {name: ("run", [ds[name].item() for ds in runs]) for name in RUN_KEY}
     extra = {name: ("run", [_run_attr(ds, name) for ds in runs]) for name in RUN_ATTRS}

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from functools import cached_property
 
 import numpy as np
 from scipy import integrate, special
@@ -111,11 +110,6 @@ class Gaussian:
     def f1(self, y):
         """1D marginal of F (what the 1D schemes use): f1 = 2 w1 for the Gaussian."""
         return 2.0 * self.w1(y)
-
-    @cached_property
-    def edge_is_sqrt(self) -> bool:
-        """True when the marginals vanish like sqrt(R - |y|) at the support edge (d >= 2)."""
-        return self.dim >= 2
 
 
 REGISTRY = {"gaussian": Gaussian}
