@@ -72,6 +72,20 @@ def _record(k, t, uw_b, lw_b, uw_t, lw_t, head, tail, n_tail, stride):
     return n_tail + 1, stride
 
 
+@numba.njit(cache=True)
+def record_rows(k, t, u_rows, lap_rows, head, tail, last, n_tail, stride):
+    """Wall series of a stack of particle rows (SPEC 6): u at each wall by linear
+    extrapolation 1.5 r0 - 0.5 r1 of the two nearest rows, mu <Lap u> of the nearest
+    row. Stores step k in `last` and, decimated, in head/tail (`_record`)."""
+    n = u_rows.shape[0]
+    last[0] = t
+    last[1] = 1.5 * u_rows[0] - 0.5 * u_rows[1]
+    last[2] = lap_rows[0]
+    last[3] = 1.5 * u_rows[n - 1] - 0.5 * u_rows[n - 2]
+    last[4] = lap_rows[n - 1]
+    return _record(k, last[0], last[1], last[2], last[3], last[4], head, tail, n_tail, stride)
+
+
 @numba.njit(parallel=True, cache=True)
 def euler_chunk(band, c, u, k, n_tail, stride, head, tail, last, snaps, snap_steps, dt, mu, rho, gradp,
                 tol, max_steps, growth_bound, first_step_only, wb_idx, wb_w, wt_idx, wt_w, lap_b, lap_t,

@@ -61,6 +61,7 @@ def _euler(op, p, scene, u0, dt, dt_bound, first_step_only, progress) -> Traject
     snap_steps = np.array([int(np.ceil(ts / dt - 1e-9)) for ts in p.snapshot_times], dtype=np.int64)
     ib, wb = op.wall_bottom
     it, wt = op.wall_top
+    ib, it = ib.astype(np.int64), it.astype(np.int64)
     head, tail, last = np.zeros((integrators.HEAD, 5)), np.zeros((integrators.TAIL, 5)), np.zeros(5)
     snaps = np.zeros((len(snap_steps), op.n))
     max_steps = int(np.ceil(p.t_max / dt - 1e-9))
@@ -71,8 +72,8 @@ def _euler(op, p, scene, u0, dt, dt_bound, first_step_only, progress) -> Traject
         tc = time.perf_counter()
         lap, k, code, residual, n_tail, stride = integrators.euler_chunk(
             op.band, op.c, u, k, n_tail, stride, head, tail, last, snaps, snap_steps, dt, p.mu, p.rho,
-            scene.gradp, p.tol, max_steps, bound, first_step_only, ib.astype(np.int64), wb,
-            it.astype(np.int64), wt, op.lap_bottom, op.lap_top, k + chunk)
+            scene.gradp, p.tol, max_steps, bound, first_step_only, ib, wb,
+            it, wt, op.lap_bottom, op.lap_top, k + chunk)
         if code != -1:
             break
         if progress is not None:

@@ -45,7 +45,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from ..integrators import _record
+from ..integrators import record_rows
 
 Fluid = collections.namedtuple("Fluid", "x1 x2 u ids")
 Walls = collections.namedtuple("Walls", "x1 x2 ub db yw src")
@@ -323,12 +323,7 @@ def leapfrog_chunk(cur, trial, lap, lap_t, system, work, run, snap_steps, record
             res = max(res, abs(lap[a] - gradp))
         u_mean, u_std = row_stats(cur.u, cur.ids, m1, n_rows)
         lap_mean = row_mean(lap, cur.ids, m1, n_rows)
-        last[0] = k * dt
-        last[1] = 1.5 * u_mean[0] - 0.5 * u_mean[1]
-        last[2] = lap_mean[0]
-        last[3] = 1.5 * u_mean[n_rows - 1] - 0.5 * u_mean[n_rows - 2]
-        last[4] = lap_mean[n_rows - 1]
-        n_tail, stride = _record(k, last[0], last[1], last[2], last[3], last[4], head, tail, n_tail, stride)
+        n_tail, stride = record_rows(k, k * dt, u_mean, lap_mean, head, tail, last, n_tail, stride)
         for s in range(snap_steps.shape[0]):
             if snap_steps[s] == k:
                 snaps[0, s] = u_mean

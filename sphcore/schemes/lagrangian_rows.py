@@ -38,7 +38,7 @@ import numba
 import numpy as np
 
 from .. import integrators, kernels, timestep
-from ..integrators import _record
+from ..integrators import record_rows
 from ..result import RunResult
 from .column import growth_bound
 
@@ -146,12 +146,7 @@ def leapfrog_chunk(u, s, lap, lap_t, x2, walls, work, kc, M, J, coef, run, snap_
         res = 0.0
         for i in range(n):
             res = max(res, abs(lap[i] - gradp))
-        last[0] = k * dt
-        last[1] = 1.5 * u[0] - 0.5 * u[1]
-        last[2] = lap[0]
-        last[3] = 1.5 * u[n - 1] - 0.5 * u[n - 2]
-        last[4] = lap[n - 1]
-        n_tail, stride = _record(k, last[0], last[1], last[2], last[3], last[4], head, tail, n_tail, stride)
+        n_tail, stride = record_rows(k, k * dt, u, lap, head, tail, last, n_tail, stride)
         for q in range(snap_steps.shape[0]):
             if snap_steps[q] == k:
                 snaps[0, q] = u
