@@ -1,8 +1,14 @@
-"""sphcore: SPH no-slip wall extensions on plane Poiseuille flow (SPHERIC 2011 reproduction)."""
+"""sphcore: SPH no-slip wall extensions on plane Poiseuille flow (SPHERIC 2011 reproduction).
+
+The package's facade (docs/design.md#layers): it points numba's cache at a folder of this
+source state, fills the registries (every scheme, model and integrator registers itself when
+imported) and gives the API: run, RunParams, ParameterError, open_runs. No module of sphcore
+imports from it.
+"""
 import hashlib
 from pathlib import Path
 
-__version__ = "0.1.0"
+from .version import __version__  # noqa: F401
 
 
 def source_hash(exclude: tuple = ()) -> str:
@@ -28,7 +34,9 @@ def _isolate_numba_cache() -> None:
 
 _isolate_numba_cache()
 
-from .params import ParameterError, RunParams  # noqa: E402,F401
+from . import schemes  # noqa: E402,F401  (the registries: schemes, models, integrators, extensions, kernels)
+from .errors import ParameterError  # noqa: E402,F401
+from .params import RunParams  # noqa: E402,F401
 
 
 def run(params, progress=None):

@@ -2,29 +2,25 @@ r"""The run driver: the one loop every scheme and integrator shares (docs/design
 
 A run is RunParams in, RunResult out. The driver
 
-1. builds the problem of the scheme (a column operator or a particle model,
-   `sphcore.schemes`) and the time step (`sphcore.timestep`);
-2. makes the :class:`Record` (wall series, snapshots) and warms the
+1. looks up the scheme, model, kernel, extension, scene and integrator of the run once
+   (:func:`resolve`) and hands them down; builds the problem of the model (a column
+   operator or a particle model, `sphcore.schemes`) and the time step (`sphcore.timestep`),
+   and holds that time step to the run's budget (`sphcore.budget`);
+2. makes the `sphcore.record.Record` (wall series, snapshots) and warms the
    integrator up on a scratch copy of the problem, outside every timing;
 3. calls the integrator's ``advance(k, k_end)`` in chunks of about half a
-   second, reporting progress between them, until it returns a stop reason;
+   second, reporting progress between them, until it returns a stop reason
+   (`sphcore.stops`);
 4. measures the final state and assembles the RunResult.
 
 An integrator (`sphcore.integrators`) turns a problem into ``advance``; at
-every step it calls :func:`observe`, which records the wall series and the
-snapshots and applies the stopping rule, eq. (18) of the paper:
+every step it calls `sphcore.record.observe`, which records the wall series and
+the snapshots and applies the stopping rule, eq. (18) of the paper:
 max_i |mu <Lap u>_i - gradP| <= tol.
-
-The wall series keeps steps 0..10 and then every `stride`-th step in a buffer
-of `TAIL` rows; when the buffer fills, every other row is dropped and the
-stride doubles, so a series never exceeds ~2000 points whatever the run's
-length. The wall velocity of a step is the affine functional of the layer
-velocities given by `sphcore.slip`.
 """
 from __future__ import annotations
 
 import collections
-import enum
 import math
 import resource
 import time
@@ -32,118 +28,33 @@ import time
 import numba
 import numpy as np
 
-from . import extensions, kernels, params, scenes, schemes, slip
-from .params import ParameterError, RunParams
+from . import budget, integrators, kernels, registry, scenes, schemes, slip
+from .cost import LONG_RUN_S
+from .errors import ParameterError
+from .params import RunParams, _show, check_resources, most_unusual
+from .record import make_record, series
 from .result import RunResult
-
-
-class Stop(enum.IntEnum):
-    """Why a run stopped (RUNNING: the chunk ended, call advance again)."""
-
-    RUNNING = -1
-    CONVERGED = 0  # eq. (18): max |mu <Lap u> - gradP| <= tol
-    T_MAX = 1  # t reached t_max first
-    DIVERGED = 2  # a non-finite or unbounded state: the last finite one is kept
-    FIRST_STEP_ONLY = 3  # a scheme that is singular after the first step (continuous TAK)
-
-
-REASONS = tuple(s.name.lower() for s in Stop if s >= 0)
-RUNNING, CONVERGED, T_MAX = int(Stop.RUNNING), int(Stop.CONVERGED), int(Stop.T_MAX)
-HEAD = 11  # steps 0..10 always kept
-TAIL = 1024  # decimated buffer length (series <= HEAD + TAIL + 1 points)
-
-#: everything observe() writes: wall series (head, tail, last; counters = [n_tail, stride]),
-#: snapshots (snaps[0..2] = u, lap, u_std of the layers at snap_steps) and the wall functionals
-#: (wall_idx, wall_w, wall_off: u_wall[side] = wall_w . u[wall_idx] + wall_off; lap_idx: the
-#: layer whose mu <Lap u> is the wall's)
-Record = collections.namedtuple("Record", "head tail last counters snap_steps snaps wall_idx wall_w wall_off lap_idx")
-
-
-def make_record(walls, lap_idx, n_layers: int, snap_steps) -> Record:
-    """A Record for layers of size n_layers; walls = (bottom, top) functionals (idx, w, offset)."""
-    width = max(len(w[0]) for w in walls)
-    wall_idx = np.zeros((2, width), np.int64)
-    wall_w = np.zeros((2, width))
-    for side, (idx, w, _) in enumerate(walls):
-        wall_idx[side, :len(idx)] = idx
-        wall_w[side, :len(w)] = w
-    steps = np.asarray(snap_steps, np.int64)
-    return Record(np.zeros((HEAD, 5)), np.zeros((TAIL, 5)), np.zeros(5), np.array([0, 1], np.int64), steps,
-                  np.zeros((3, steps.size, n_layers)), wall_idx, wall_w,
-                  np.array([w[2] for w in walls], dtype=float), np.asarray(lap_idx, np.int64))
-
-
-@numba.njit(cache=True)
-def _store(k, last, head, tail, counters):
-    """Keep step k (the row `last`) in the head (k <= 10) or, every stride-th step, in the tail."""
-    if k < HEAD:
-        head[k, :] = last
-        return
-    stride = counters[1]
-    if (k - HEAD) % stride != 0:
-        return
-    n_tail = counters[0]
-    if n_tail == tail.shape[0]:  # compact: keep every other entry, double the stride
-        half = n_tail // 2
-        for i in range(half):
-            tail[i, :] = tail[2 * i, :]
-        n_tail = half
-        stride *= 2
-        counters[1] = stride
-        if (k - HEAD) % stride != 0:
-            counters[0] = n_tail
-            return
-    tail[n_tail, :] = last
-    counters[0] = n_tail + 1
-
-
-@numba.njit(cache=True)
-def observe(rec, k, t, u, lap, u_std, residual, tol, max_steps):
-    """Record step k at time t (layer velocities u, mu <Lap u> lap and row std u_std,
-    empty for 1D) and apply the stopping rule; returns CONVERGED, T_MAX or RUNNING."""
-    rec.last[0] = t
-    for side in range(2):
-        uw = rec.wall_off[side]
-        for j in range(rec.wall_idx.shape[1]):
-            uw += rec.wall_w[side, j] * u[rec.wall_idx[side, j]]
-        rec.last[1 + 2 * side] = uw
-        rec.last[2 + 2 * side] = lap[rec.lap_idx[side]]
-    _store(k, rec.last, rec.head, rec.tail, rec.counters)
-    for s in range(rec.snap_steps.shape[0]):
-        if rec.snap_steps[s] == k:
-            rec.snaps[0, s] = u
-            rec.snaps[1, s] = lap
-            if u_std.shape[0] == u.shape[0]:
-                rec.snaps[2, s] = u_std
-    if k >= 1 and residual <= tol:
-        return CONVERGED
-    if k >= max_steps:
-        return T_MAX
-    return RUNNING
-
-
-def series(rec: Record, steps: int, final_row=None) -> np.ndarray:
-    """The recorded wall series (n, 5): t, u_wall, lap_wall, u_wall_top, lap_wall_top. final_row
-    (the state after the loop) is appended unless the series already ends at its time."""
-    n_tail = int(rec.counters[0])
-    rows = [rec.head[:min(steps + 1, HEAD)], rec.tail[:n_tail]]
-    last = rec.last if final_row is None else np.asarray(final_row, dtype=float)
-    ends = rows[1][-1] if n_tail else rows[0][-1]
-    if ends[0] != last[0]:
-        rows.append(last[None, :])
-    return np.concatenate(rows)
-
+from .stops import DIVERGED, REASONS, RUNNING, T_MAX, Stop
 
 # -- the loop -----------------------------------------------------------------------
 
 RunConstants = collections.namedtuple("RunConstants", "dt mu rho gradp tol growth_bound max_steps")
+#: the registered objects a run is made of (`resolve`)
+Setup = collections.namedtuple("Setup", "scheme model kernel extension scene integrator")
+
+
+def resolve(p: RunParams) -> Setup:
+    """The scheme, model, kernel, extension, scene and integrator of `p`, looked up once."""
+    scheme = registry.SCHEMES[p.scheme]
+    return Setup(scheme, scheme.model(p.model), kernels.make(p.kernel, p.kernel_dim, p.support),
+                 registry.EXTENSIONS[p.extension], scenes.from_params(p), registry.INTEGRATORS[p.integrator])
 
 
 def growth_bound(scene, x2) -> float:
-    """A state beyond 1e6 times the natural velocity scale counts as diverged."""
+    """A state beyond budget.GROWTH (1e6) times the natural velocity scale counts as diverged."""
     scale = max(np.max(np.abs(scene.u_exact(x2))), abs(scene.u_bottom), abs(scene.u_top),
                 abs(scene.gradp) / scene.mu)
-    return 1e6 * max(scale, 1e-12)
+    return budget.GROWTH * max(scale, 1e-12)
 
 
 def snapshot_steps(p: RunParams, dt: float) -> np.ndarray:
@@ -170,64 +81,76 @@ def drive(advance, progress=None, dt: float = 0.0, chunk: int = 16) -> tuple[int
         chunk = int(min(max(chunk * 0.5 / max(time.perf_counter() - tc, 1e-6), 1), 1e6))
 
 
-def run(p: RunParams, progress=None) -> RunResult:
-    """Run the simulation p describes; `progress` (a sphcore.progress.Progress) hears about long runs."""
-    from . import integrators
+def threads_used(requested: int) -> int:
+    """The numba threads a run gets: the requested number, at most what numba was started with."""
+    return max(1, min(requested, numba.config.NUMBA_NUM_THREADS))
 
-    params.check_resources(p)  # memory past the machine's: one ParameterError before any work
-    numba.set_num_threads(max(1, min(p.threads, numba.config.NUMBA_NUM_THREADS)))
-    scheme = schemes.get(p.scheme)
-    model = scheme.model(p.model)
-    kernel = kernels.make(p.kernel, p.kernel_dim, p.support)
-    ext = extensions.get(p.extension)
-    scene = scenes.from_params(p)
-    integrator = integrators.get(p.integrator)
+
+def run(p: RunParams, progress=None) -> RunResult:
+    """Run the simulation p describes; `progress` (a sphcore.progress.Progress) hears about long runs.
+
+    The result records the threads that ran (a note says so when fewer than requested)."""
+    if not isinstance(p, RunParams):
+        raise TypeError(f"run: expected a sphcore.RunParams, got {type(p).__name__} {_show(p)}; "
+                        "build one with sphcore.RunParams(scheme=..., extension=..., h=..., hdx=...)")
+    planned = check_resources(p)  # memory and time past the limits: one ParameterError before any work
+    notes = []
+    used = threads_used(p.threads)
+    if used != p.threads:
+        notes.append(f"threads: {p.threads} requested, {used} used (numba was started with NUMBA_NUM_THREADS = "
+                     f"{numba.config.NUMBA_NUM_THREADS})")
+        p = p.replace(threads=used)
+    numba.set_num_threads(used)
+    setup = resolve(p)
     t_build = time.perf_counter()
-    problem = model.build(p, kernel, ext, scene)
-    first_step_only = scheme.first_step_only(ext)
+    problem = setup.model.build(p, setup.kernel, setup.extension, setup.scene)
+    first_step_only = setup.scheme.first_step_only(setup.extension)
     # a first-step-only run takes the paper's first step (eq. 35) whatever the integrator: the
     # explicit dt, after which the wall node is singular unless the step left u unchanged (TAKR)
-    step_rule = integrators.explicit_step if first_step_only else integrator.time_step
-    dt, dt_bound, bounds = step_rule(problem, p, scene)
+    step_rule = integrators.explicit_step if first_step_only else setup.integrator.time_step
+    dt, dt_bound, bounds = step_rule(problem, p, setup.scene)
     build_time = time.perf_counter() - t_build
-    max_steps, notes = step_budget(p, dt, dt_bound, first_step_only)
-    constants = RunConstants(dt, p.mu, p.rho, scene.gradp, p.tol, growth_bound(scene, problem.x2), max_steps)
+    max_steps, budget_notes, cost = budget.step_budget(p, dt, dt_bound, first_step_only)
+    if progress is not None and cost.seconds > max(LONG_RUN_S, 2 * planned.seconds):
+        progress.note(f"with dt = {dt:.3g} s (the {dt_bound} bound) this run will take {cost.describe()}")
+    constants = RunConstants(dt, p.mu, p.rho, setup.scene.gradp, p.tol, growth_bound(setup.scene, problem.x2),
+                             max_steps)
 
     def record():
         return make_record(problem.walls, problem.lap_idx, problem.x2.size, snapshot_steps(p, dt))
 
+    integrator = setup.integrator
     integrator.make(problem.copy(), constants, record())(0, 1)  # compile or load: outside the timing
     rec = record()
     steps, code, residual, wall_time = drive(integrator.make(problem, constants, rec), progress, dt)
+    if code == DIVERGED and steps == 0:
+        refuse_unevaluable_start(p, setup.model, rec)
     if first_step_only and code == T_MAX:
         code = int(Stop.FIRST_STEP_ONLY)
     reason = REASONS[code]
     if progress is not None:
         progress.close(steps, steps * dt, residual, reason)
-    result = assemble(p, scene, problem, rec, integrator, steps, reason, residual, dt, dt_bound, bounds, wall_time)
+    result = assemble(p, setup.scene, problem, rec, integrator, steps, reason, residual, dt, dt_bound, bounds,
+                      wall_time)
     result.build_time_s = build_time
-    result.notes = notes + result.notes
+    result.notes = notes + budget_notes + result.notes
     return result
 
 
-def step_budget(p: RunParams, dt: float, dt_bound: str, first_step_only: bool) -> tuple[int, list]:
-    """(the most steps the run may take, notes): ceil(t_max/dt), at least one, so a t_max below
-    dt takes one step and says so; more than params.MAX_STEPS steps is a ParameterError naming
-    the parameter that made dt so small."""
-    if first_step_only:
-        return 1, []
-    if dt <= 0:  # a steady solve
-        return 0, []
-    n = p.t_max / dt
-    if n > params.MAX_STEPS:
-        names = {"operator": ("dt_factor", "t_max"), "viscous": ("t_max", "c_visc", "mu", "rho"),
-                 "force": ("t_max", "c_force", "gradp", "rho")}.get(dt_bound, ("t_max",))
-        name = params.most_unusual(p, names)
-        raise ParameterError(f"{name}: {getattr(p, name):.3g} gives t_max/dt = {n:.3g} time steps (dt = {dt:.3g} s "
-                             f"by the {dt_bound} bound), more than {params.MAX_STEPS:.0e}")
-    if n < 1 - 1e-9:
-        return 1, [f"t_max = {p.t_max:.3g} s is below the time step dt = {dt:.3g} s: one step taken, to t = {dt:.3g} s"]
-    return int(math.ceil(n - 1e-9)), []
+def refuse_unevaluable_start(p: RunParams, model, rec) -> None:
+    """ParameterError when the run diverged at step 0 because the model's evaluation of the
+    initial state was not finite: no state of the run is finite, so there is nothing to record.
+    It names the parameter, of the model's options and the physics, furthest from its usual value."""
+    recorded = {"u": rec.snaps[0, 0], "mu <Lap u>": rec.snaps[1, 0], "the layer spread of u": rec.snaps[2, 0],
+                "the wall series": rec.head[0]}
+    bad = [what for what, values in recorded.items() if not np.all(np.isfinite(values))]
+    if not bad:
+        return
+    name = most_unusual(p, (*model.options, "gradp", "mu", "rho", "u_top", "u_plug", "h", "hdx"))
+    value = getattr(p, name)
+    shown = f"{value:.3g}" if isinstance(value, float) else repr(value)
+    raise ParameterError(f"{name}: {shown} leaves the {p.scheme} {p.model} model's evaluation of the initial state "
+                         f"not finite ({bad[0]} at step 0): there is no state to record")
 
 
 def assemble(p, scene, problem, rec, integrator, steps, reason, residual, dt, dt_bound, bounds, wall_time):
@@ -260,11 +183,10 @@ def assemble(p, scene, problem, rec, integrator, steps, reason, residual, dt, dt
     extra["snapshot_times_missed"] = missed  # requested times after the run stopped: no profile for them
     notes = []
     if missed and dt <= 0:
-        notes.append(f"snapshot times {', '.join(f'{t:g}' for t in missed)} s not kept: the {integrator.name} "
-                     "solve has no time steps")
+        notes.append(f"snapshot times {times_text(missed)} s not kept: the {integrator.name} solve has no time steps")
     elif missed:
-        notes.append(f"snapshot times {', '.join(f'{t:g}' for t in missed)} s not reached: the run stopped "
-                     f"({reason}) at t = {t_final:.4g} s")
+        notes.append(f"snapshot times {times_text(missed)} s not reached: the run stopped ({reason}) at "
+                     f"t = {t_final:.4g} s")
     return RunResult(**spread, **problem.scalars(),
         params=p, x2=problem.x2, t=t_snap, u=stack[0], lap=stack[1],
         u_std=stack[2] if u_std is not None else None, u_exact=scene.u_exact(problem.x2),
@@ -276,11 +198,20 @@ def assemble(p, scene, problem, rec, integrator, steps, reason, residual, dt, dt
         peak_memory_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
 
 
+def times_text(times, shown: int = 6) -> str:
+    """'0.1, 0.2' for a few times; the first and last few and how many in all for more (a note stays one
+    short line whatever the number of snapshot times)."""
+    text = [f"{t:g}" for t in times]
+    if len(text) <= shown:
+        return ", ".join(text)
+    return f"{', '.join(text[:shown // 2])}, ..., {', '.join(text[-(shown // 2):])} ({len(text)} times)"
+
+
 def warm_up(kind: str | None = None) -> list[str]:
     """Compile every jitted loop into numba's cache in this process: one tiny run of every
     scheme, model and integrator of the registries (of the models of `kind` only, when given).
     The pipeline does this before its parallel jobs, one kind after the other (`schemes.KINDS`:
-    the column runs also compile the driver's `_store` and `observe` for every signature, so the
+    the column runs also compile the recorder's `_store` and `observe` for every signature, so the
     particle warm-up compiles only particle loops and can run beside the column jobs): two
     processes compiling the same function at once can corrupt the cache."""
     done = []

@@ -37,6 +37,8 @@ import math
 
 import numpy as np
 
+from . import registry
+
 
 @dataclasses.dataclass(frozen=True)
 class Extension:
@@ -86,7 +88,7 @@ class Extension:
                          float(self.renormalise)])
 
 
-REGISTRY: dict[str, Extension] = {}
+REGISTRY: dict[str, Extension] = registry.EXTENSIONS
 
 
 def register(ext: Extension) -> Extension:

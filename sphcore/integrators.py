@@ -2,7 +2,7 @@ r"""Time integrators, one registered function each (docs/design.md#integrators).
 
 An integrator turns a problem into ``advance(k, k_end) -> (k, stop code, residual)``,
 which the run driver (`sphcore.driver`) calls in chunks; it decides the time
-step, and calls `sphcore.driver.observe` at every step. The problem kinds:
+step, and calls `sphcore.record.observe` at every step. The problem kinds:
 
 - ``column``: the linear 1D operator <Lap u> = A u + c of the continuous and
   eulerian schemes (`sphcore.schemes.column`), state u;
@@ -29,10 +29,9 @@ from typing import Callable
 import numba
 import numpy as np
 
-from . import driver, timestep
-from .driver import CONVERGED, RUNNING, Stop
+from . import record, registry, timestep
+from .stops import CONVERGED, DIVERGED, RUNNING
 
-DIVERGED = int(Stop.DIVERGED)
 C_IMPLICIT = 0.5  # implicit dt in units of the slowest diffusion time 1/(pi^2 nu)
 #: the time at which the steady solve's state is stored: exp(-pi^2 nu t) of the slowest mode
 #: of the continuous problem is then 1e-16 (`final_time` of the steady integrator)
@@ -41,7 +40,9 @@ STATIONARY_DECAY = math.log(1e16)
 
 @dataclasses.dataclass(frozen=True)
 class Integrator:
-    """make(problem, constants, record) -> advance; time_step(problem, p, scene) -> (dt, bound, bounds)."""
+    """make(problem, constants, record) -> advance; time_step(problem, p, scene) -> (dt, bound, bounds);
+    fixed_dt(p, scene) -> (dt, bound): a time step set without the problem (implicit, steady), None
+    for one the problem's stiffness bounds (`sphcore.budget` plans a run with it before the build)."""
 
     name: str
     description: str
@@ -49,18 +50,20 @@ class Integrator:
     make: Callable
     time_step: Callable
     steps_in_time: bool = True  # False: a direct solve of the stationary state
+    fixed_dt: Callable | None = None
 
     def final_time(self, steps: int, dt: float, p) -> float:
         """Time of the final state (steady: when the continuous problem's slowest mode has decayed by 1e-16)."""
         return steps * dt if self.steps_in_time else STATIONARY_DECAY / (math.pi ** 2 * p.mu / p.rho)
 
 
-REGISTRY: dict[str, Integrator] = {}
+REGISTRY: dict[str, Integrator] = registry.INTEGRATORS
 
 
-def register(name: str, description: str, problem: str, time_step: Callable, steps_in_time: bool = True):
+def register(name: str, description: str, problem: str, time_step: Callable, steps_in_time: bool = True,
+             fixed_dt: Callable | None = None):
     def add(make):
-        REGISTRY[name] = Integrator(name, description, problem, make, time_step, steps_in_time)
+        REGISTRY[name] = Integrator(name, description, problem, make, time_step, steps_in_time, fixed_dt)
         return make
     return add
 
@@ -72,11 +75,6 @@ def get(name: str) -> Integrator:
         raise ValueError(f"integrator: unknown {name!r} (choose from {', '.join(REGISTRY)})") from None
 
 
-def for_problem(kind: str) -> tuple:
-    """The names of the integrators that advance problems of this kind."""
-    return tuple(name for name, integ in REGISTRY.items() if integ.problem == kind)
-
-
 # -- time steps -----------------------------------------------------------------------
 
 def explicit_step(problem, p, scene, stages: float = 1.0):
@@ -84,14 +82,23 @@ def explicit_step(problem, p, scene, stages: float = 1.0):
     return timestep.choose(p, scene, problem.stiffness(p.stability_estimate), stages)
 
 
+def implicit_dt(p, scene):
+    """dt = C_IMPLICIT/(pi^2 nu): a fraction of the slowest diffusion time, set by accuracy."""
+    return C_IMPLICIT / (math.pi ** 2 * scene.nu), "accuracy (implicit)"
+
+
+def steady_dt(p, scene):
+    return 0.0, "none (steady solve)"
+
+
 def implicit_step(problem, p, scene):
     _, _, bounds = explicit_step(problem, p, scene)
-    return C_IMPLICIT / (math.pi ** 2 * scene.nu), "accuracy (implicit)", bounds
+    return (*implicit_dt(p, scene), bounds)
 
 
 def no_step(problem, p, scene):
     _, _, bounds = explicit_step(problem, p, scene)
-    return 0.0, "none (steady solve)", bounds
+    return (*steady_dt(p, scene), bounds)
 
 
 def leapfrog_step(problem, p, scene):
@@ -140,7 +147,7 @@ def euler_chunk(band, stencil, i0, i1, c, u, lap, rec, k, k_end, dt, mu, rho, gr
         res = 0.0
         for i in range(n):
             res = max(res, abs(lap[i] - gradp))
-        code = driver.observe(rec, k, k * dt, u, lap, EMPTY, res, tol, max_steps)
+        code = record.observe(rec, k, k * dt, u, lap, EMPTY, res, tol, max_steps)
         if code != RUNNING:
             return k, code, res
         for i in range(n):
@@ -168,10 +175,11 @@ def _observe_column(problem, rec, run, k):
     """mu <Lap u> of the column state, its residual, and observe() of step k."""
     problem.lap[:] = run.mu * problem.op.apply(problem.u)
     residual = float(np.max(np.abs(problem.lap - run.gradp)))
-    return driver.observe(rec, k, k * run.dt, problem.u, problem.lap, EMPTY, residual, run.tol, run.max_steps), residual
+    return record.observe(rec, k, k * run.dt, problem.u, problem.lap, EMPTY, residual, run.tol, run.max_steps), residual
 
 
-@register("implicit", "backward Euler, one banded LU, dt = 0.5/(pi^2 nu)", "column", implicit_step)
+@register("implicit", "backward Euler, one banded LU, dt = 0.5/(pi^2 nu)", "column", implicit_step,
+          fixed_dt=implicit_dt)
 def implicit(problem, run, rec):
     """(I - dt nu A) u^{n+1} = u^n + dt/rho (mu c - gradP): LAPACK gbtrf once (at the first
     call, inside the timing), gbtrs per step; unconditionally stable."""
@@ -209,13 +217,18 @@ def implicit(problem, run, rec):
     return advance
 
 
-@register("steady", "the stationary state by one banded solve", "column", no_step, steps_in_time=False)
+@register("steady", "the stationary state by one banded solve", "column", no_step, steps_in_time=False,
+          fixed_dt=steady_dt)
 def steady(problem, run, rec):
-    """mu (A u + c) = gradP by banded LU (LAPACK gbsv); step 0 is the initial state."""
+    """mu (A u + c) = gradP by banded LU (LAPACK gbsv); step 0 is the initial state, which a
+    non-finite or unbounded solution leaves in place (diverged)."""
 
     def advance(k, k_end):
-        _observe_column(problem, rec, run, 0)
-        problem.u[:] = problem.op.solve(run.gradp / run.mu - problem.op.c)
+        _, residual = _observe_column(problem, rec, run, 0)
+        u = problem.op.solve(run.gradp / run.mu - problem.op.c)
+        if not np.all(np.isfinite(u)) or np.max(np.abs(u)) > run.growth_bound:  # the initial state is kept
+            return 0, DIVERGED, residual
+        problem.u[:] = u
         problem.lap[:] = run.mu * problem.op.apply(problem.u)
         return 0, CONVERGED, float(np.max(np.abs(problem.lap - run.gradp)))
     return advance
@@ -228,14 +241,16 @@ def leapfrog(model, run, rec):
     r"""u += dt/2 a(x, u); x += dt u; u += dt/2 a(x, u), a = (mu <Lap u> - gradP)/rho for the
     models with v = 0 (wcsph kicks u, v and rho by their rates, `sphcore.schemes.wcsph`); the
     second kick and the next step's first kick both at the drifted positions, so each step
-    evaluates the model twice. A state that is non-finite or beyond the
-    growth bound is not accepted (the model restores the last one)."""
+    evaluates the model twice. A state that is non-finite or beyond the growth bound, or whose
+    measurement (layer velocities, Laplacian, spread, residual) is not finite, is not accepted:
+    the model restores the last one."""
     half = 0.5 * run.dt
 
     def advance(k, k_end):
+        measured = model.measure()
         while True:
-            u, lap, u_std, residual = model.measure()
-            code = driver.observe(rec, k, k * run.dt, u, lap, u_std, residual, run.tol, run.max_steps)
+            u, lap, u_std, residual = measured
+            code = record.observe(rec, k, k * run.dt, u, lap, u_std, residual, run.tol, run.max_steps)
             if code != RUNNING:
                 return k, code, residual
             model.save()
@@ -243,10 +258,14 @@ def leapfrog(model, run, rec):
             model.drift(run.dt)
             model.evaluate()
             model.kick(half)
-            if not model.bounded(run.growth_bound):
+            accepted = model.bounded(run.growth_bound)
+            if accepted:
+                model.evaluate()
+                measured = model.measure()
+                accepted = all(np.all(np.isfinite(m)) for m in measured)
+            if not accepted:
                 model.restore()
                 return k, DIVERGED, residual
-            model.evaluate()
             k += 1
             if k >= k_end:
                 return k, RUNNING, residual

@@ -30,6 +30,8 @@ import math
 
 import numpy as np
 
+from . import registry
+
 #: pairs count only if q < support * EDGE: the same test in every scheme (docs/kernel.md)
 EDGE = 1.0 - 1e-9
 
@@ -113,7 +115,8 @@ class Gaussian:
         return 2.0 * self.w1(y)
 
 
-REGISTRY = {"gaussian": Gaussian}
+REGISTRY = registry.KERNELS  # name -> kernel class
+REGISTRY["gaussian"] = Gaussian
 
 
 def make(name: str = "gaussian", dim: int = 2, support: float = 3.0):

@@ -4,14 +4,25 @@ Every entry point (CLI, Snakemake scripts, Python API) builds a
 :class:`RunParams`; its constructor checks every value and raises
 :class:`ParameterError` with a one-line message naming the bad input *before*
 any work is done or any file is written.
+
+The record imports no physics (docs/design.md#layers): it checks its own values and
+their names against the registries (`sphcore.registry`), and leaves what only a model
+knows to the model itself: ``Model.check`` (numbers the model cannot compute, the time
+steps) and ``Model.estimate`` (what the run costs, :func:`check_resources`).
 """
 from __future__ import annotations
 
 import dataclasses
+import decimal
 import math
+import numbers
 from fractions import Fraction
 
 import numpy as np
+
+from . import registry
+from .cost import LONG_RUN_S, MAX_RUN_S, SECONDS_PER, Estimate, check_memory, count, duration  # noqa: F401
+from .errors import ParameterError
 
 SCENES = ("poiseuille", "poiseuille_startup", "couette", "plug")
 DENSITY = ("continuity", "summation")  # wcsph: how the density is found
@@ -22,18 +33,15 @@ MAX_STEPS = 10 ** 15  # more time steps than any run could take (and than int64 
 MODEL_OPTIONS = ("jitter", "seed", "regulariser", "gap", "c_sound_factor", "background_pressure", "density", "cfl")
 
 
-class ParameterError(ValueError):
-    """A bad run parameter; the message names it and fits on one line."""
-
-
-def _show(value) -> str:
-    """repr(value), cut to 40 characters: a 400-digit input still makes one short line."""
+def _show(value, width: int = 40) -> str:
+    """repr(value), cut to about `width` characters: a 400-digit input still makes one short line."""
     text = repr(value)
-    return text if len(text) <= 40 else f"{text[:30]}...{text[-6:]} ({len(text)} characters)"
+    return text if len(text) <= width else f"{text[:width - 10]}...{text[-6:]} ({len(text)} characters)"
 
 
 def parse_number(text, name: str) -> float:
-    """Parse a plain decimal ('0.05') or a fraction ('1/20', '512/15').
+    """Parse a real number (int, float, numpy scalar, Fraction, Decimal), or a string holding a
+    plain decimal ('0.05') or a fraction ('1/20', '512/15').
 
     Raises ParameterError naming `name` for anything else (including NaN/inf and numbers
     beyond the float range, such as 10**400 or a 400-digit fraction).
@@ -41,7 +49,7 @@ def parse_number(text, name: str) -> float:
     if isinstance(text, (bool, np.bool_)):
         raise ParameterError(f"{name}: expected a number, got {text!r}")
     try:
-        if isinstance(text, (int, float, np.integer, np.floating)):
+        if isinstance(text, (numbers.Real, decimal.Decimal)):  # int, float, numpy, Fraction, Decimal
             value = float(text)
         elif isinstance(text, str):
             s = text.strip()
@@ -62,7 +70,7 @@ def parse_integer(value, name: str, minimum: int, allow_none: bool = False) -> i
     booleans, floats and text are refused."""
     if value is None and allow_none:
         return None
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < minimum:
         raise ParameterError(f"{name}: must be an integer >= {minimum}, got {_show(value)}")
     if value >= 2 ** 63:
         raise ParameterError(f"{name}: must be below 2**63, got {_show(value)}")
@@ -73,7 +81,7 @@ def parse_times(value, name: str = "snapshot_times") -> tuple:
     """Snapshot times from a number, a comma-separated string ('0.05,1/10') or a sequence of them."""
     if isinstance(value, str):
         items = [item for item in value.split(",") if item.strip()]
-    elif isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_)):
+    elif isinstance(value, (numbers.Real, decimal.Decimal)) and not isinstance(value, (bool, np.bool_)):
         items = [value]
     elif isinstance(value, (list, tuple, np.ndarray)):
         items = list(np.ravel(value)) if isinstance(value, np.ndarray) else list(value)
@@ -130,8 +138,6 @@ class RunParams:
     cfl: float = 0.25  # wcsph: dt <= cfl h/(c0 + max |u|)
 
     def __post_init__(self):
-        from . import extensions, integrators, kernels, schemes  # late: registries
-
         def check(cond, msg):
             if not cond:
                 raise ParameterError(msg)
@@ -150,12 +156,12 @@ class RunParams:
         object.__setattr__(self, "stability_bound", bool(self.stability_bound))
         object.__setattr__(self, "snapshot_times", parse_times(self.snapshot_times))
         check(self.scene in SCENES, f"scene: unknown {self.scene!r} (choose from {', '.join(SCENES)})")
-        check(self.scheme in schemes.SCHEMES,
-              f"scheme: unknown {self.scheme!r} (choose from {', '.join(schemes.SCHEMES)})")
-        check(self.extension in extensions.REGISTRY,
-              f"extension: unknown {self.extension!r} (choose from {', '.join(extensions.REGISTRY)})")
-        check(self.kernel in kernels.REGISTRY,
-              f"kernel: unknown {self.kernel!r} (choose from {', '.join(kernels.REGISTRY)})")
+        check(self.scheme in registry.SCHEMES,
+              f"scheme: unknown {self.scheme!r} (choose from {', '.join(registry.SCHEMES)})")
+        check(self.extension in registry.EXTENSIONS,
+              f"extension: unknown {self.extension!r} (choose from {', '.join(registry.EXTENSIONS)})")
+        check(self.kernel in registry.KERNELS,
+              f"kernel: unknown {self.kernel!r} (choose from {', '.join(registry.KERNELS)})")
         check(0.0 < self.h < 0.5, f"h: must satisfy 0 < h < 0.5, got {self.h:g}")
         check(self.hdx >= 1.0, f"hdx: must be >= 1, got {self.hdx:g}")
         check(self.hdx / self.h <= MAX_CELLS,
@@ -175,21 +181,22 @@ class RunParams:
         check(self.stability_estimate in ("gershgorin", "spectral"),
               f"stability_estimate: unknown {self.stability_estimate!r} (choose gershgorin or spectral)")
         check(self.L1 > 0, f"L1: must be > 0, got {self.L1:g}")
-        scheme = schemes.get(self.scheme)
+        scheme = registry.SCHEMES[self.scheme]
         if self.model == "default":
             object.__setattr__(self, "model", scheme.default_model)
         check(self.model in scheme.models,
               f"model: unknown {self.model!r} for scheme {self.scheme} (choose from {', '.join(scheme.models)})")
         if self.integrator == "default":
             object.__setattr__(self, "integrator", scheme.default_integrator)
-        allowed = schemes.integrators_for(scheme.model(self.model))
+        model = scheme.model(self.model)
+        allowed = registry.integrators_for(model)
         check(self.integrator in allowed,
               f"integrator: {self.integrator!r} not available for scheme {self.scheme} "
               f"(choose from {', '.join(allowed)})")
-        ext = extensions.get(self.extension)
-        undefined = schemes.undefined(scheme, ext, integrators.get(self.integrator))
+        ext = registry.EXTENSIONS[self.extension]
+        undefined = registry.undefined(scheme, ext, registry.INTEGRATORS[self.integrator])
         check(undefined is None, f"integrator: {undefined}")
-        check(self.stability_estimate == "gershgorin" or scheme.model(self.model).kind == "column",
+        check(self.stability_estimate == "gershgorin" or model.kind == "column",
               "stability_estimate: spectral is available for the 1D schemes only")
         if scheme.kernel is not None:
             name, dim = scheme.kernel
@@ -206,18 +213,11 @@ class RunParams:
               f"background_pressure: must be >= 0, got {self.background_pressure:g}")
         check(self.density in DENSITY, f"density: unknown {self.density!r} (choose from {', '.join(DENSITY)})")
         check(self.cfl > 0.0, f"cfl: must be > 0, got {self.cfl:g}")
-        model = scheme.model(self.model)
-        if "c_sound_factor" in model.options:
-            from .schemes.wcsph import velocity_scale
-            from .scenes import from_params
-
-            check(velocity_scale(from_params(self)) > 0.0,
-                  "c_sound_factor: the scene has no velocity scale (gradp = 0, walls at rest): c0 would be 0")
         defaults = {f.name: f.default for f in dataclasses.fields(self)}
         for name in MODEL_OPTIONS:
             check(getattr(self, name) == defaults[name] or name in model.options,
                   f"{name}: not an option of the {self.scheme} {self.model} model "
-                  f"(models that take it: {', '.join(schemes.models_with(name)) or 'none'})")
+                  f"(models that take it: {', '.join(registry.models_with(name)) or 'none'})")
         check(self.wall_layers is None or not ext.k_mirror or self.wall_layers <= self.n_cells,
               f"wall_layers: {self.wall_layers} ghost layers of {self.extension} mirror beyond the "
               f"{self.n_cells} fluid layers; use at most {self.n_cells}")
@@ -225,31 +225,7 @@ class RunParams:
         object.__setattr__(self, "snapshot_times", tuple(sorted(self.snapshot_times)))
         check(self.scheme != "lagrangian" or self.L1 >= self.dx * (1 - 1e-9),
               f"L1: the strip must hold one particle column, L1 >= dx = {self.dx:g}; got {self.L1:g}")
-        self._check_scales()
-
-    def _check_scales(self):
-        """Refuse the combinations whose numbers overflow in a run: a velocity scale beyond the
-        float range (the divergence bound is 1e6 times it, `driver.growth_bound`), and more than
-        MAX_STEPS time steps of the largest dt the viscous and force bounds allow (`timestep`)."""
-        scale = abs(self.gradp) / self.mu if self.scene != "couette" else abs(self.u_top)
-        scale += abs(self.u_plug) if self.scene == "plug" else 0.0
-        if not math.isfinite(1e6 * scale):
-            raise ParameterError(f"{self._most_unusual(('gradp', 'mu', 'u_top', 'u_plug'))}: the velocity scale "
-                                 f"|gradp|/mu = {scale:.3g} m/s overflows (the run's bounds are 1e6 times it)")
-        dt, bound = dt_upper_bound(self)
-        steps = self.t_max / dt if dt > 0 else math.inf
-        if steps > MAX_STEPS:
-            names = ("t_max", "c_visc", "mu", "rho", "h") if bound == "viscous" else ("t_max", "c_force", "gradp",
-                                                                                       "rho", "h")
-            name = self._most_unusual(names)
-            raise ParameterError(f"{name}: {getattr(self, name):.3g} gives t_max/dt = {steps:.3g} time steps "
-                                 f"(t_max = {self.t_max:.3g} s, dt <= {dt:.3g} s by the {bound} bound), "
-                                 f"more than {MAX_STEPS:.0e}")
-
-    def _most_unusual(self, names) -> str:
-        """The one of `names` furthest, in orders of magnitude, from its default (or typical) value:
-        the one a message about their combination names first."""
-        return most_unusual(self, names)
+        model.check(self)  # what only the model knows: numbers it cannot compute, the time steps
 
     # -- derived quantities -------------------------------------------------
     @property
@@ -291,8 +267,9 @@ class RunParams:
         return out
 
 
-#: typical values of the fields without a default, for `most_unusual`
-TYPICAL = {"h": 0.05, "hdx": 20.0}
+#: usual values of the fields without a default (h, hdx) or whose default switches a feature off
+#: (gap 0: the lattice's own dx/2), for `most_unusual`
+TYPICAL = {"h": 0.05, "hdx": 20.0, "gap": 0.5}
 
 
 def most_unusual(p: RunParams, names) -> str:
@@ -311,153 +288,44 @@ def most_unusual(p: RunParams, names) -> str:
     return max(names, key=distance)
 
 
-def dt_upper_bound(p: RunParams) -> tuple[float, str]:
-    """The largest time step the viscous and force bounds allow (`sphcore.timestep`; the operator
-    bound can only lower it), and which bound it is. 0.0 where it underflows."""
-    nu = p.mu / p.rho
-    viscous = p.c_visc * p.h * p.h / nu if nu > 0 else math.inf
-    force = 0.0 if p.scene == "couette" else abs(p.gradp) / p.rho
-    force_dt = p.c_force * math.sqrt(p.h / force) if force > 0 else math.inf
-    return (viscous, "viscous") if viscous <= force_dt else (force_dt, "force")
+# -- what a run costs (docs/cli.md#what-a-run-costs): the model's estimate against the limits ----
+
+def estimate(p: RunParams, dt: float | None = None, dt_bound: str = "") -> Estimate:
+    """What run `p` costs before any work (`sphcore.cost.Estimate`), by its model's own estimate:
+    with the real time step `dt` (set by the bound `dt_bound`), or by default the largest the
+    bounds known before the build allow."""
+    return registry.model_of(p).estimate(p, dt, dt_bound)
 
 
-# -- what a run costs (docs/cli.md#what-a-run-costs) ------------------------------------------
-
-#: Rough costs on the project's 2-core machine (one thread, the machine shared with other work),
-#: measured with benchmarks/calibrate_estimate.py; good to a factor of about 2.
-SECONDS_PER = {
-    "band": 1.1e-9,  # one band entry of an explicit Euler step of a column (euler_chunk)
-    "pair": 1.2e-8,  # one particle pair of one evaluation (particle_loops.evaluate)
-    "term": 3.0e-9,  # one lattice term of the row model (rows.lattice_sum)
-    "quadrature": 2.0e-5,  # continuous build: one (near-wall row x quadrature point) ... per r^2
-    "shepard": 8.6e-6,  # continuous build with a Shepard average (ADAMI): per r^3 (r: support in nodes)
-    "shepard_column": 1.4e-8,  # eulerian build with a Shepard average: per (wall point x fluid particle)
-}
-BASE_MEMORY = 200 * 2 ** 20  # the interpreter with numpy, scipy, numba, netCDF4 loaded
-PARTICLE_BYTES = 600  # per particle: positions, velocity, ids, Laplacian, saved state, scratch
-WALL_POINT_BYTES = 100
-LONG_RUN_S = 60.0  # the CLI says what a run longer than this will cost before it starts
+def check_steps(p: RunParams, dt: float, bound: str, names) -> None:
+    """ParameterError naming the one of `names` (the parameters the bound depends on) that made
+    dt small, when t_max/dt exceeds MAX_STEPS."""
+    n = p.t_max / dt if dt > 0 else math.inf
+    if n > MAX_STEPS:
+        name = most_unusual(p, names)
+        raise ParameterError(f"{name}: {getattr(p, name):.3g} gives t_max/dt = {n:.3g} time steps (dt = {dt:.3g} s "
+                             f"by the {bound} bound), more than {MAX_STEPS:.0e}")
 
 
-@dataclasses.dataclass(frozen=True)
-class Estimate:
-    """What a run will cost, before any work: peak memory (bytes), at most `steps` time steps of
-    `dt` (the largest dt the viscous and force bounds allow unless the real one is given) and
-    `seconds` (building the problem plus stepping, one thread, `SECONDS_PER`); `what` says what
-    was counted and `names` which parameters drive the memory, the main one first."""
-
-    memory: float
-    steps: int
-    seconds: float
-    dt: float
-    what: str
-    names: tuple
-
-    def describe(self) -> str:
-        return (f"about {_duration(self.seconds)} and {_size(self.memory)} of memory: at most {self.steps} "
-                f"steps of dt <= {self.dt:.3g} s on {self.what}")
-
-
-def _size(n: float) -> str:
-    return f"{n / 2 ** 30:.3g} GiB" if n >= 2 ** 30 else f"{n / 2 ** 20:.0f} MiB"
-
-
-def _duration(s: float) -> str:
-    if s >= 3600:
-        return f"{s / 3600:.3g} h"
-    return f"{s / 60:.3g} min" if s >= 60 else f"{s:.2g} s"
-
-
-def estimate(p: RunParams, dt: float | None = None) -> Estimate:
-    """The cost of run `p` before any work (see :class:`Estimate`): the schemes' sizes, column
-    unknowns x band width, particles x neighbours, rows x lattice terms, and the near-wall rows
-    of the 1D builds (a Shepard average, ADAMI, stores one row of the fluid per wall point)."""
-    from . import extensions, integrators, schemes
-
-    model = schemes.get(p.scheme).model(p.model)
-    ext = extensions.get(p.extension)
-    integ = integrators.get(p.integrator)
-    if dt is None:
-        dt = dt_upper_bound(p)[0]
-        if p.model == "wcsph":  # the acoustic bound with max |u| = U, the velocity scale
-            from .scenes import from_params
-            from .schemes.wcsph import acoustic_dt, velocity_scale
-
-            u_scale = velocity_scale(from_params(p))
-            dt = min(dt, acoustic_dt(p, u_scale, u_scale))
-    first_step_only = schemes.get(p.scheme).first_step_only(ext)
-    if first_step_only:
-        steps = 1
-    elif not integ.steps_in_time:
-        steps = 0
-    elif p.integrator == "implicit":
-        steps = math.ceil(p.t_max / (0.5 * p.rho / (math.pi ** 2 * p.mu)))
-    else:
-        steps = math.ceil(min(p.t_max / dt, MAX_STEPS)) if dt > 0 else MAX_STEPS
-    N = p.n_cells
-    r = p.support * p.hdx_used  # the kernel support in cells
-    n_w = p.wall_layers if p.wall_layers is not None else math.ceil(r)
-    snaps = 3 * (len(p.snapshot_times) + 2)
-    if model.kind == "column":
-        continuous = p.scheme == "continuous"
-        n = N + 1 if continuous else N
-        width = 2 * min(n - 1, math.ceil(r) + (3 if continuous else 1)) + 1
-        near = min(n, 2 * math.ceil(r) + 2)
-        copies = {"implicit": 5, "steady": 4}.get(p.integrator, 1)
-        memory = 8.0 * n * (copies * width + snaps + 8) + 32.0 * n_w * near
-        build = 8 * near * n_w * 1e-7
-        if ext.k_shepard and continuous:
-            memory += 1.25 * 1536.0 * r ** 3
-            build += SECONDS_PER["shepard"] * r ** 3
-        elif ext.k_shepard:
-            memory += 20.0 * r ** 3 + 8.0 * n_w * N
-            build += SECONDS_PER["shepard_column"] * near * n_w * N
-        elif continuous:
-            memory += 6144.0 * r * r
-            build += SECONDS_PER["quadrature"] * r * r
-        if p.stability_estimate == "spectral":
-            memory += 16.0 * n * n if n <= 2500 else 8.0 * 60 * n
-            build += 1e-9 * n ** 3 if n <= 2500 else 0.0
-        per_step = SECONDS_PER["band"] * n * width * (4 if p.integrator == "implicit" else 1)
-        what = f"{n} unknowns x {width} band entries"
-        names = ("hdx", "h") if math.log10(max(r, 1) / 60) > math.log10(max(0.05 / p.h, 1)) else ("h", "hdx")
-        if p.wall_layers is not None and n_w > 2 * r:
-            names = ("wall_layers",) + names
-    else:
-        neighbours = math.pi * r * r
-        wall_rows = 2 * n_w
-        if p.model == "rows":
-            memory = 8.0 * N * (3 * (math.ceil(r) + 1) + 4 * wall_rows + snaps + 16)
-            per_step = SECONDS_PER["term"] * 2 * N * neighbours
-            what = f"{N} rows x {neighbours:.0f} lattice terms"
-            names = ("h", "hdx")
-        else:
-            m1 = max(1, round(p.L1 / p.dx))
-            particles = N * m1
-            memory = PARTICLE_BYTES * particles + WALL_POINT_BYTES * wall_rows * m1 + 8.0 * snaps * N
-            # wcsph: pressure, both velocity components and continuity, ~4x the viscous pair work
-            per_step = SECONDS_PER["pair"] * 2 * particles * neighbours * (4 if p.model == "wcsph" else 1)
-            what = f"{particles} particles x {neighbours:.0f} neighbours"
-            names = ("L1", "h", "hdx") if p.L1 > 1 else ("h", "L1", "hdx")
-        if p.wall_layers is not None and n_w > 2 * r:
-            names = ("wall_layers",) + names
-        build = 0.0
-    if p.wall_layers is not None:
-        what += f", {n_w} wall layers"
-    return Estimate(BASE_MEMORY + memory, int(steps), build + steps * per_step, dt, what, names)
+def check_time(p: RunParams, est: Estimate) -> None:
+    """ParameterError naming the parameter furthest from its usual value among those that set the
+    time step and the size, when `est` takes longer than MAX_RUN_S on one thread."""
+    if est.seconds > MAX_RUN_S:
+        name = most_unusual(p, est.step_names + est.names)
+        raise ParameterError(f"{name}: {getattr(p, name):.3g} makes the run take about {duration(est.seconds)} on one "
+                             f"thread ({count(est.steps)} time steps of dt = {est.dt:.3g} s by the {est.dt_bound} "
+                             f"bound on {est.what}), more than the {duration(MAX_RUN_S)} a run may take")
 
 
 def check_resources(p: RunParams, available: float | None = None) -> Estimate:
     """The :func:`estimate` of `p`; ParameterError naming the parameters that set it when its memory
-    exceeds what this machine has free (`available` bytes; psutil's available memory by default)."""
+    exceeds what this machine has free (`available` bytes; psutil's available memory by default),
+    or when it takes longer than MAX_RUN_S."""
     est = estimate(p)
     if available is None:
         import psutil
 
         available = psutil.virtual_memory().available
-    if est.memory > available:
-        first, *others = est.names
-        also = f" (with {', '.join(others)})" if others else ""
-        raise ParameterError(f"{first}: the run needs about {_size(est.memory)} of memory ({est.what}){also}, "
-                             f"more than the {_size(available)} this machine has available")
+    check_memory(est, available)
+    check_time(p, est)
     return est

@@ -12,12 +12,16 @@ import time
 
 
 class Progress:
-    def __init__(self, t_max: float, stream=None, log_every: float = 10.0, label: str = ""):
+    """note_prefix: what starts a `note` line (default: the label and 'note: ')."""
+
+    def __init__(self, t_max: float, stream=None, log_every: float = 10.0, label: str = "",
+                 note_prefix: str | None = None):
         self.t_max = t_max
         self.stream = sys.stderr if stream is None else stream
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.every = 0.2 if self.tty else log_every
         self.label = label
+        self.note_prefix = f"{label}note: " if note_prefix is None else note_prefix
         self.start = time.perf_counter()
         self.last = -1e30
 
@@ -33,6 +37,11 @@ class Progress:
             self.stream.write(f"\r[{bar}] {text}")
         else:
             self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def note(self, text: str) -> None:
+        """One line about the run before it steps (its cost once the time step is known)."""
+        self.stream.write(f"{self.note_prefix}{text}\n")
         self.stream.flush()
 
     def close(self, step: int, t: float, residual: float, reason: str) -> None:

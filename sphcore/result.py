@@ -1,9 +1,15 @@
-"""The in-memory outcome of one run; `sphcore.io` turns it into the netCDF contract."""
+"""The run record: the in-memory outcome of one run; `sphcore.io` turns it into the netCDF contract.
+
+A leaf of the vocabulary (docs/design.md#layers): it knows the stop reasons and nothing else of sphcore.
+"""
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
+
+from .stops import REASONS
+
 
 @dataclasses.dataclass
 class RunResult:
@@ -47,8 +53,6 @@ class RunResult:
     notes: list = dataclasses.field(default_factory=list)  # one-line remarks the CLI prints (t_max < dt, ...)
 
     def __post_init__(self):
-        from .driver import REASONS
-
         if self.stop_reason not in REASONS:
             raise ValueError(f"stop_reason {self.stop_reason!r} not in {REASONS}")
 

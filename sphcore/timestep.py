@@ -16,6 +16,31 @@ from __future__ import annotations
 
 import math
 
+#: the RunParams fields each bound depends on, with t_max (steps = t_max/dt): a message about
+#: too many time steps names the one of them furthest from its usual value (`params.most_unusual`)
+SET_BY = {
+    "viscous": ("t_max", "c_visc", "h", "mu", "rho"),
+    "force": ("t_max", "c_force", "h", "gradp", "rho"),
+    "operator": ("t_max", "dt_factor", "gap", "hdx", "h", "mu", "rho"),
+    "cfl": ("t_max", "cfl", "c_sound_factor", "h", "gradp", "mu", "u_top"),
+    "accuracy (implicit)": ("t_max", "mu", "rho"),
+}
+
+
+def common_bounds(p, scene) -> dict:
+    """The bounds every explicit scheme shares and that need no problem: viscous c_visc h^2/nu
+    and force c_force sqrt(h/|f|), f = gradP/rho (inf without a force)."""
+    force = abs(scene.gradp) / scene.rho
+    return {"viscous": p.c_visc * p.h ** 2 / scene.nu,
+            "force": p.c_force * math.sqrt(p.h / force) if force > 0 else math.inf}
+
+
+def smallest(bounds: dict) -> tuple[float, str]:
+    """(dt, name) of the smallest of `bounds`."""
+    name = min(bounds, key=bounds.get)
+    return bounds[name], name
+
+
 def choose(p, scene, stiffness: float, stages: float = 1.0, extra: dict | None = None) -> tuple[float, str, dict]:
     """Return (dt, name of the active bound, all bounds).
 
@@ -24,11 +49,8 @@ def choose(p, scene, stiffness: float, stages: float = 1.0, extra: dict | None =
     extra: further bounds of the model, by name (e.g. a CFL bound).
     With p.stability_bound False the operator bound is left out (hard-case tests).
     """
-    bounds = {"viscous": p.c_visc * p.h ** 2 / scene.nu}
-    force = abs(scene.gradp) / scene.rho
-    bounds["force"] = p.c_force * math.sqrt(p.h / force) if force > 0 else math.inf
+    bounds = common_bounds(p, scene)
     bounds["operator"] = p.dt_factor * 2.0 * stages / (scene.nu * stiffness)
     bounds.update(extra or {})
-    active = {k: v for k, v in bounds.items() if p.stability_bound or k != "operator"}
-    name = min(active, key=active.get)
-    return active[name], name, bounds
+    dt, name = smallest({k: v for k, v in bounds.items() if p.stability_bound or k != "operator"})
+    return dt, name, bounds

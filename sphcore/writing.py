@@ -7,7 +7,8 @@ import pathlib
 import numpy as np
 import pandas as pd
 
-from . import __version__, io
+from . import io
+from .version import __version__
 
 
 # -- tables on disk ---------------------------------------------------------------------

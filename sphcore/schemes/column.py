@@ -6,7 +6,12 @@ Both 1D schemes (continuous, eulerian) assemble <Lap u> = A u + c once
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from .. import budget, registry
+from ..cost import SECONDS_PER, Size
 
 
 class ColumnProblem:
@@ -56,3 +61,36 @@ def build_with(assemble):
         op = assemble(p, kernel, ext, scene)
         return ColumnProblem(op, scene.u_initial(op.x2))
     return build
+
+
+def size(p, nodes_on_walls: bool) -> Size:
+    """The cost of a column run (`sphcore.budget`): n unknowns (N + 1 with nodes on the walls, the
+    continuous scheme) x the band of the operator; the build integrates or sums the near-wall
+    rows (with a Shepard average, ADAMI, one row of the fluid per wall point); the implicit and
+    steady integrators keep copies of the band for the LU, an implicit step is ~4 band products."""
+    ext = registry.EXTENSIONS[p.extension]
+    N = p.n_cells
+    r = p.support * p.hdx_used  # the kernel support in cells
+    n_w = budget.wall_layers(p, r)
+    n = N + 1 if nodes_on_walls else N
+    width = 2 * min(n - 1, math.ceil(r) + (3 if nodes_on_walls else 1)) + 1
+    near = min(n, 2 * math.ceil(r) + 2)
+    copies = {"implicit": 5, "steady": 4}.get(p.integrator, 1)
+    memory = 8.0 * n * (copies * width + budget.snapshot_rows(p) + 8) + 32.0 * n_w * near
+    build = 8 * near * n_w * 1e-7
+    if ext.k_shepard and nodes_on_walls:
+        memory += 1.25 * 1536.0 * r ** 3
+        build += SECONDS_PER["shepard"] * r ** 3
+    elif ext.k_shepard:
+        memory += 20.0 * r ** 3 + 8.0 * n_w * N
+        build += SECONDS_PER["shepard_column"] * near * n_w * N
+    elif nodes_on_walls:
+        memory += 6144.0 * r * r
+        build += SECONDS_PER["quadrature"] * r * r
+    if p.stability_estimate == "spectral":
+        memory += 16.0 * n * n if n <= 2500 else 8.0 * 60 * n
+        build += 1e-9 * n ** 3 if n <= 2500 else 0.0
+    step = SECONDS_PER["band"] * n * width * (4 if p.integrator == "implicit" else 1)
+    names = ("hdx", "h") if math.log10(max(r, 1) / 60) > math.log10(max(0.05 / p.h, 1)) else ("h", "hdx")
+    what, names = budget.with_wall_layers(p, r, f"{n} unknowns x {width} band entries", names)
+    return Size(memory, build, step, what, names)

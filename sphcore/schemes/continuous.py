@@ -19,12 +19,14 @@ against eq. (10)-(12) to 1e-10).
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
-from .. import slip
-from . import Model, Scheme, register, register_model
+from .. import budget, slip
+from ..registry import Model, Scheme, register, register_model
+from . import column
 from .column import build_with
 from .column_operator import ColumnOperator, RowBuilder, assemble
 
@@ -216,4 +218,5 @@ def build(p, kernel, ext, scene) -> ColumnOperator:
 register(Scheme("continuous", "the SPH integrals by quadrature, nodes on the walls (paper sec. V)",
                 default_model="column", default_integrator="euler", singular_wall_node=True))
 register_model(Model("continuous", "column", "banded operator on the quadrature nodes", "column", build_with(build),
-                     warm_up_case=dict(extension="ADAMI", h=0.125, hdx=1.0, t_max=1e-3)))
+                     warm_up_case=dict(extension="ADAMI", h=0.125, hdx=1.0, t_max=1e-3),
+                     **budget.rules(functools.partial(column.size, nodes_on_walls=True))))

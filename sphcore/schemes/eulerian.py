@@ -18,12 +18,14 @@ Gamma_a = sum_j dx w1(|x_j - x_a|/h)/h.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
-from .. import slip
-from . import Model, Scheme, register, register_model
+from .. import budget, slip
+from ..registry import Model, Scheme, register, register_model
+from . import column
 from .column import build_with
 from .column_operator import ColumnOperator, RowBuilder, assemble
 
@@ -90,4 +92,5 @@ def build(p, kernel, ext, scene) -> ColumnOperator:
 register(Scheme("eulerian", "a fixed column of particles, none on the walls (paper sec. VI)",
                 default_model="column", default_integrator="euler"))
 register_model(Model("eulerian", "column", "banded operator on the particle column", "column", build_with(build),
-                     warm_up_case=dict(extension="ADAMI", h=0.125, hdx=1.0, t_max=1e-3)))
+                     warm_up_case=dict(extension="ADAMI", h=0.125, hdx=1.0, t_max=1e-3),
+                     **budget.rules(functools.partial(column.size, nodes_on_walls=False))))

@@ -5,7 +5,7 @@ Its models, each exact where the next one is (docs/schemes.md#the-lagrangian-mod
 (`particles.py`: any positions, v = 0), ``wcsph`` (`wcsph.py`: weakly compressible,
 u, v, rho).
 """
-from . import Scheme, register
+from ..registry import Scheme, register
 
 register(Scheme("lagrangian", "2D particles in a periodic strip, leap-frog (paper sec. VII)",
                 default_model="particles", default_integrator="leapfrog", kernel=("gaussian", 2)))

@@ -42,9 +42,10 @@ import math
 
 import numpy as np
 
-from .. import kernels, slip
-from ..params import ParameterError
-from . import Model, register_model
+from .. import budget, kernels, registry, slip
+from ..cost import PARTICLE_BYTES, SECONDS_PER, WALL_POINT_BYTES, Size, count
+from ..errors import ParameterError
+from ..registry import Model, register_model
 from . import particle_loops as lk
 from .particle_loops import Consts, Fluid, Grid, Layout, Table, Walls
 
@@ -345,8 +346,45 @@ class ParticleModel:
                 "n_wall_points": self.lat.walls.x1.size, "L1_used": self.lat.m1 * self.lat.dx}
 
 
+def size(p, pair_work: float = 1.0) -> Size:
+    """The cost of a particle run (`sphcore.budget`): per evaluation (two per step) every particle of
+    the N x M1 lattice with its ~pi r^2 neighbours, r the support in cells, times `pair_work` (the
+    work of a pair against the viscous one); memory per particle and per wall point."""
+    N = p.n_cells
+    r = p.support * p.hdx_used
+    neighbours = math.pi * r * r
+    m1 = max(1.0, float(np.rint(p.L1 / p.dx)))  # a float: an L1 of 1e300 is refused by its memory, in one line
+    particles = N * m1
+    memory = (PARTICLE_BYTES * particles + WALL_POINT_BYTES * 2 * budget.wall_layers(p, r) * m1
+              + 8.0 * budget.snapshot_rows(p) * N)
+    what = f"{count(particles)} particles x {neighbours:.0f} neighbours"
+    what, names = budget.with_wall_layers(p, r, what, ("L1", "h", "hdx") if p.L1 > 1 else ("h", "L1", "hdx"))
+    return Size(memory, 0.0, SECONDS_PER["pair"] * 2 * particles * neighbours * pair_work, what, names)
+
+
+def gap_bound(p, scene) -> dict:
+    r"""The operator bound before the build when the first particle sits at gap dx from a wall of a
+    Takeda extension: its pairs with the bottom wall lattice alone give a Gershgorin row sum
+    (`gershgorin`) G >= C sum_w e_aw (1 + tau (beta_aw - 1)), beta = 1 + d_b/(gap dx) (the
+    extension's clamp applied), so dt_operator <= dt_factor 4/(nu G) (two half kicks). None
+    without a gap, for the other extensions or without the operator bound."""
+    ext = registry.EXTENSIONS[p.extension]
+    if not p.gap or not ext.takeda or not p.stability_bound:
+        return {}
+    kernel = kernels.make(p.kernel, p.kernel_dim, p.support)
+    dx, h = p.dx, p.h
+    cutoff = kernel.support * kernels.EDGE * h
+    reach = math.ceil(cutoff / dx)
+    depth = (np.arange(budget.wall_layers(p, kernel.support * h / dx)) + 0.5) * dx  # d_b of the wall rows
+    r2 = (np.arange(-reach, reach + 1)[:, None] * dx) ** 2 + (depth + p.gap * dx)[None, :] ** 2
+    e = np.where(r2 < cutoff * cutoff, np.exp(-r2 / h ** 2), 0.0)
+    beta = ext.beta(p.gap * dx, depth)
+    G = 4.0 * kernel.sigma * dx * dx / h ** 4 * float(np.sum(e * (1.0 + ext.takeda * (beta - 1.0))))
+    return {"operator": p.dt_factor * 4.0 / (scene.nu * G)}
+
+
 register_model(Model("lagrangian", "particles", "2D particles sliding with v = 0 (cell lists, pair sums)",
                      "particles", lambda p, kernel, ext, scene: ParticleModel(build(p, kernel, ext, scene), p.mu,
                                                                               scene.gradp, scene),
                      warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, L1=0.25, t_max=1e-3),
-                     options=("jitter", "seed", "regulariser", "gap")))
+                     options=("jitter", "seed", "regulariser", "gap"), **budget.rules(size, bounds=gap_bound)))

@@ -53,8 +53,9 @@ import math
 import numba
 import numpy as np
 
-from .. import kernels, slip
-from . import Model, register_model
+from .. import budget, kernels, slip
+from ..cost import SECONDS_PER, Size
+from ..registry import Model, register_model
 
 
 #: kc = [dx, cutoff^2, 1/h^2, C, sigma V/h^2]
@@ -337,5 +338,17 @@ def _build(p, kernel, ext, scene):
     return RowModel(RowSystem(p, kernel, ext, scene), p.mu, scene.gradp, scene)
 
 
+def size(p) -> Size:
+    """The cost of a row run (`sphcore.budget`): per evaluation (two per step) N rows x ~pi r^2
+    lattice terms, r the support in cells; memory: the pair tables and the wall rows."""
+    N = p.n_cells
+    r = p.support * p.hdx_used
+    terms = math.pi * r * r
+    memory = 8.0 * N * (3 * (math.ceil(r) + 1) + 8 * budget.wall_layers(p, r) + budget.snapshot_rows(p) + 16)
+    what, names = budget.with_wall_layers(p, r, f"{N} rows x {terms:.0f} lattice terms", ("h", "hdx"))
+    return Size(memory, 0.0, SECONDS_PER["term"] * 2 * N * terms, what, names)
+
+
 register_model(Model("lagrangian", "rows", "rows of a lattice sliding rigidly (exact for v = 0 on the lattice)",
-                     "particles", _build, warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, t_max=1e-3)))
+                     "particles", _build, warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, t_max=1e-3),
+                     **budget.rules(size)))

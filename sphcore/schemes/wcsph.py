@@ -46,10 +46,14 @@ state is not finite, not bounded or of non-positive density.
 """
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
-from .. import slip
-from . import Model, register_model
+from .. import budget, slip
+from ..errors import ParameterError
+from ..params import most_unusual
+from ..registry import Model, register_model
 from . import particle_loops as lk
 from . import particles
 from . import wcsph_loops as wk
@@ -255,8 +259,44 @@ def build(p, kernel, ext, scene) -> WCSPHModel:
     return WCSPHModel(particles.build(p, kernel, ext, scene), p, scene)
 
 
+#: the relative density error the rounding of the background pressure may cause at most
+#: (its rounding, eps p_bg, against c0^2 rho0: the pressure of a density change of rho0)
+BACKGROUND_ROUNDING = 1e-6
+
+
+def check(p, scene) -> None:
+    """What the equation of state can compute: a velocity scale U > 0; c0^2 = (c_sound_factor U)^2
+    a normal float whose pressure forces c0^2/h, GROWTH times over, stay finite (the wall density
+    rho0 + (p_w - p_bg)/c0^2 divides by it, `wcsph_loops`); and a background pressure whose
+    rounding error eps p_bg is at most BACKGROUND_ROUNDING of c0^2 rho0 (beyond it the wall
+    densities, and then the pressure forces, are rounding noise)."""
+    u_scale = velocity_scale(scene)
+    if u_scale <= 0.0:
+        raise ParameterError("c_sound_factor: the scene has no velocity scale (gradp = 0, walls at rest): c0 would be 0")
+    c0 = p.c_sound_factor * u_scale
+    c2 = c0 * c0
+    if not (sys.float_info.min <= c2 and budget.GROWTH * c2 / p.h < sys.float_info.max):
+        name = most_unusual(p, ("c_sound_factor", "gradp", "mu", "u_top", "h"))
+        raise ParameterError(f"{name}: {getattr(p, name):.3g} gives c0 = {c0:.3g} m/s, c0^2 = {c2:.3g}: the equation "
+                             "of state needs c0^2 a normal float whose pressure forces c0^2/h stay finite")
+    limit = BACKGROUND_ROUNDING * c2 * scene.rho / sys.float_info.epsilon
+    if p.background_pressure > limit:
+        raise ParameterError(f"background_pressure: {p.background_pressure:.3g} Pa rounds by more than "
+                             f"{BACKGROUND_ROUNDING:g} of c0^2 rho0 = {c2 * scene.rho:.3g} Pa (the pressure of a density "
+                             f"change of rho0); at most {limit:.3g} Pa")
+
+
+def acoustic_bound(p, scene) -> dict:
+    """The acoustic bound before the build, with max |u| = U (`extra_bounds` takes the initial state's)."""
+    u_scale = velocity_scale(scene)
+    return {"cfl": acoustic_dt(p, u_scale, u_scale)}
+
+
 register_model(Model("lagrangian", "wcsph", "weakly compressible SPH: u, v, rho, pressure (Adami walls), leap-frog",
                      "particles", build,
                      warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, L1=0.25, t_max=1e-3),
                      options=("jitter", "seed", "regulariser", "c_sound_factor", "background_pressure", "density",
-                              "cfl")))
+                              "cfl"),
+                     # the pressure, both velocity components and continuity: ~4x the viscous pair work
+                     **budget.rules(lambda p: particles.size(p, pair_work=4.0), bounds=acoustic_bound,
+                                    own_check=check)))

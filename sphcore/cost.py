@@ -1,0 +1,94 @@
+"""What a run costs, in the words every layer shares (docs/cli.md#what-a-run-costs): the
+:class:`Estimate` a model gives before any work, the machine's constants it is made of, and
+the limits a run must stay within (memory, time).
+
+A leaf of the vocabulary (docs/design.md#layers): the models compute their sizes
+(`sphcore.schemes`), `sphcore.budget` turns them into an Estimate, the record's
+`check_resources` and the driver hold it against the limits.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from .errors import ParameterError
+
+#: Rough costs on the project's 2-core machine (one thread, the machine shared with other work),
+#: measured with benchmarks/calibrate_estimate.py; good to a factor of about 2.
+SECONDS_PER = {
+    "band": 1.1e-9,  # one band entry of an explicit Euler step of a column (euler_chunk)
+    "pair": 1.2e-8,  # one particle pair of one evaluation (particle_loops.evaluate)
+    "term": 3.0e-9,  # one lattice term of the row model (rows.lattice_sum)
+    "quadrature": 2.0e-5,  # continuous build: one (near-wall row x quadrature point) ... per r^2
+    "shepard": 8.6e-6,  # continuous build with a Shepard average (ADAMI): per r^3 (r: support in nodes)
+    "shepard_column": 1.4e-8,  # eulerian build with a Shepard average: per (wall point x fluid particle)
+}
+BASE_MEMORY = 200 * 2 ** 20  # the interpreter with numpy, scipy, numba, netCDF4 loaded
+PARTICLE_BYTES = 600  # per particle: positions, velocity, ids, Laplacian, saved state, scratch
+WALL_POINT_BYTES = 100
+LONG_RUN_S = 60.0  # the CLI says what a run longer than this will cost before it starts
+#: the longest a run may be estimated to take (one thread): beyond it a run is refused, naming
+#: the parameter that made it so long (a factor-2 estimate of 30 days is no run anyone meant)
+MAX_RUN_S = 30 * 86400.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Size:
+    """A model's share of an estimate: peak memory beyond the interpreter's (bytes), the seconds
+    of building the problem and of one time step (one thread, `SECONDS_PER`), what was counted,
+    and the parameters that drive the size, the main one first."""
+
+    memory: float
+    build_s: float
+    step_s: float
+    what: str
+    names: tuple
+
+
+@dataclasses.dataclass(frozen=True)
+class Estimate:
+    """What a run will cost, before any work: peak memory (bytes), at most `steps` time steps of
+    `dt` (set by the bound `dt_bound`, which depends on the parameters `step_names`) and `seconds`
+    (building the problem plus stepping, one thread); `what` says what was counted and `names`
+    which parameters drive the memory, the main one first."""
+
+    memory: float
+    steps: int
+    seconds: float
+    dt: float
+    what: str
+    names: tuple
+    dt_bound: str = ""
+    step_names: tuple = ()
+
+    def describe(self) -> str:
+        return (f"about {duration(self.seconds)} and {size(self.memory)} of memory: at most {count(self.steps)} "
+                f"steps of dt <= {self.dt:.3g} s on {self.what}")
+
+
+def size(n: float) -> str:
+    """Bytes as MiB or GiB, three digits."""
+    return f"{n / 2 ** 30:.3g} GiB" if n >= 2 ** 30 else f"{n / 2 ** 20:.0f} MiB"
+
+
+def duration(s: float) -> str:
+    """Seconds as s, min, h, days or years, three digits."""
+    for unit, seconds in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
+        if s >= seconds:
+            return f"{s / seconds:.3g} {unit}"
+    return f"{s:.2g} s"
+
+
+def count(n: float) -> str:
+    """A count in at most 15 characters: 11904000, or 1.23e+300 from 1e15 on."""
+    return f"{int(n)}" if n < 1e15 else f"{n:.3g}"
+
+
+def check_memory(est: Estimate, available: float) -> None:
+    """ParameterError naming the parameters that drive the memory of `est` when it exceeds
+    `available` bytes."""
+    if est.memory > available:
+        first, *others = est.names
+        also = f" (with {', '.join(others)})" if others else ""
+        raise ParameterError(f"{first}: the run needs about {size(est.memory)} of memory ({est.what}){also}, "
+                             f"more than the {size(available)} this machine has available")
+
