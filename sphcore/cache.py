@@ -149,16 +149,23 @@ def _install_hooks() -> None:
     caching.Cache.save_overload = guarded_save
 
 
-def clean() -> list[str]:
-    """Remove every cache folder of sphcore (all source states, the temporary fallback) and any
-    numba files left in sphcore's own __pycache__; returns what was removed. A NUMBA_CACHE_DIR
-    of the user's is left alone."""
-    removed = []
-    for folder in (base(), fallback_base()):
-        if folder.exists():
-            shutil.rmtree(folder, ignore_errors=True)
-            removed.append(str(folder))
-    for stray in sorted(pathlib.Path(__file__).parent.rglob("__pycache__/*.nb[ic]")):
-        stray.unlink(missing_ok=True)
-        removed.append(str(stray))
-    return removed
+def clean() -> tuple[list[str], list[str]]:
+    """Remove every cache of sphcore (all source states, the temporary fallback; a file or a link
+    standing where a cache folder belongs too) and any numba files left in sphcore's own
+    __pycache__. Returns (what was removed, 'path: reason' of what could not be): a path is
+    reported removed only once it is gone. A NUMBA_CACHE_DIR of the user's is left alone."""
+    removed, failed = [], []
+    strays = sorted(pathlib.Path(__file__).parent.rglob("__pycache__/*.nb[ic]"))
+    for path in (base(), fallback_base(), *strays):
+        if not (path.exists() or path.is_symlink()):
+            continue
+        try:
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
+        except OSError as exc:
+            failed.append(f"{path}: {exc.strerror or exc}")
+            continue
+        removed.append(str(path))
+    return removed, failed

@@ -6,8 +6,9 @@
     python -m sphcore warmup            # fill numba's cache before parallel jobs
 
 Numbers are plain decimals (0.05) or fractions (1/20, 512/15). A bad argument
-exits with status 2 and one line on stderr naming it: no traceback, no file.
-Every option left out takes the :class:`~sphcore.params.RunParams` default.
+exits with status 2 and one line on stderr naming it (in a batch, the run too): no
+traceback, no file. Every option left out takes the :class:`~sphcore.params.RunParams`
+default.
 """
 from __future__ import annotations
 
@@ -21,8 +22,9 @@ import shlex
 import signal
 import sys
 
-from . import extensions, integrators, io, kernels, schemes
-from .params import DENSITY, LONG_RUN_S, SCENES, ParameterError, RunParams, check_resources, parse_number
+from . import driver, extensions, integrators, io, kernels, schemes
+from .errors import ParameterError
+from .params import DENSITY, LONG_RUN_S, SCENES, RunParams, _show, check_resources, parse_number
 
 
 class UsageError(Exception):
@@ -160,13 +162,24 @@ def _flagged(exc: ParameterError) -> str:
     return f"argument {FLAGS[name]}:{reason}" if sep and name in FLAGS else str(exc)
 
 
+_SAID = set()
+
+
+def _note(prog: str, text: str) -> None:
+    """One note line on stderr, once per process (a batch of runs says a thing once)."""
+    if text not in _SAID:
+        _SAID.add(text)
+        print(f"{prog}: note: {text}", file=sys.stderr)
+
+
 def _set_threads(requested: int, prog: str) -> int:
-    """numba threads, clipped to what numba was started with; returns the number used."""
+    """numba threads, clipped to what numba was started with (`driver.threads_used`, said once);
+    returns the number used."""
     import numba
 
-    used = max(1, min(requested, numba.config.NUMBA_NUM_THREADS))
+    used = driver.threads_used(requested)
     if used != requested:
-        print(f"{prog}: note: --threads {requested} clipped to {used} (NUMBA_NUM_THREADS)", file=sys.stderr)
+        _note(prog, f"--threads {requested} clipped to {used} (NUMBA_NUM_THREADS)")
     numba.set_num_threads(used)
     return used
 
@@ -189,16 +202,19 @@ def _prepare(args: argparse.Namespace, prog: str, threads: int | None = None) ->
     return (params if used == params.threads else params.replace(threads=used)), args.out
 
 
-def _run_one(params: RunParams, out: str, command: list) -> int:
-    from .driver import run
+def _run_one(params: RunParams, out: str, command: list, prog: str = "sphcore run") -> int:
+    """Run, then write `out`; a parameter found bad once the problem is built (the real time step,
+    an initial state the model cannot evaluate) is a UsageError, nothing written."""
     from .progress import Progress
 
+    progress = Progress(params.t_max, label=f"{params.scheme}/{params.extension}: ",
+                        note_prefix=f"sphcore run: note: {out}: ")
     try:
-        result = run(params, Progress(params.t_max, label=f"{params.scheme}/{params.extension}: "))
-    except ParameterError as exc:  # found once the problem is built (the time step): still nothing written
-        raise UsageError(f"sphcore run: error: {_flagged(exc)}") from None
+        result = driver.run(params, progress)
+    except ParameterError as exc:
+        raise UsageError(f"{prog}: error: {_flagged(exc)}") from None
     for note in result.notes:
-        print(f"sphcore run: note: {note}", file=sys.stderr)
+        _note("sphcore run", note)
     try:
         path = io.write(result, out, command=shlex.join(["python", "-m", "sphcore", *command]))
     except io.DiskFullError:
@@ -206,6 +222,9 @@ def _run_one(params: RunParams, out: str, command: list) -> int:
         return 1
     except ValueError as exc:
         print(f"sphcore run: error: {exc}; nothing written to {out}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # what check_output_path could not foresee (the folder changed during the run)
+        print(f"sphcore run: error: cannot write {out}: {exc.strerror or exc}; nothing written", file=sys.stderr)
         return 1
     print(f"{result.stop_reason}: steps={result.steps} slip={result.slip:.6g} "
           f"err_max={result.err_max:.3g} wall_time={result.wall_time_s:.3g} s")
@@ -219,17 +238,32 @@ def _run(args: argparse.Namespace, argv: list) -> int:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    """Every run checked first (a bad one stops the batch before any work), then run in order."""
-    runs = []
-    for text in args.runs:
-        tokens = shlex.split(text)
-        runs.append((*_prepare(_run_parser().parse_args(_glue_negative_values(tokens)), "sphcore batch",
-                               args.threads), tokens))
+    """Every run checked first (a bad one stops the batch before any work, naming it; two runs
+    may not write one file), then run in order."""
+    runs, outputs = [], {}
+    for i, text in enumerate(args.runs, 1):
+        where = f"run {i} of {len(args.runs)} ({_show(text, 80)})"
+        try:
+            tokens = shlex.split(text)
+            params, out = _prepare(_run_parser().parse_args(_glue_negative_values(tokens)), "sphcore batch",
+                                   args.threads)
+        except ValueError as exc:  # shlex: no closing quotation, no escaped character
+            raise UsageError(f"sphcore batch: error: {where}: {exc}") from None
+        except UsageError as exc:
+            raise UsageError(f"sphcore batch: error: {where}: {str(exc).partition(': error: ')[2]}") from None
+        same = outputs.setdefault(os.path.realpath(out), i)
+        if same != i:
+            raise UsageError(f"sphcore batch: error: {where}: argument --out: {out} is also the output of run "
+                             f"{same}; each run needs a file of its own")
+        runs.append((params, out, tokens, where))
     status = 0
-    for params, out, tokens in runs:
+    for params, out, tokens, where in runs:
         command = ["run", *tokens, f"--threads={params.threads}"]
         print(f"$ python -m sphcore {shlex.join(command)}", flush=True)
-        status = max(status, _run_one(params, out, command))
+        try:
+            status = max(status, _run_one(params, out, command))
+        except UsageError as exc:
+            raise UsageError(f"sphcore batch: error: {where}: {str(exc).partition(': error: ')[2]}") from None
     return status
 
 
@@ -356,9 +390,7 @@ def main(argv: list | None = None) -> int:
 def _main(argv: list) -> int:
     args = _parser().parse_args(_glue_negative_values(argv))
     if args.command == "warmup":
-        from .driver import warm_up
-
-        print("compiled: " + ", ".join(warm_up(args.kind)))
+        print("compiled: " + ", ".join(driver.warm_up(args.kind)))
         return 0
     if args.command == "batch":
         return _batch(args)
@@ -368,7 +400,10 @@ def _main(argv: list) -> int:
     if args.command == "clean-cache":
         from . import cache
 
-        for folder in cache.clean():
-            print(f"removed {folder}")
-        return 0
+        removed, failed = cache.clean()
+        for path in removed:
+            print(f"removed {path}")
+        for reason in failed:
+            print(f"sphcore clean-cache: error: cannot remove {reason}", file=sys.stderr)
+        return 1 if failed else 0
     return _run(args, argv) if args.command == "run" else _inspect(args)

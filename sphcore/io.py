@@ -13,10 +13,15 @@ One run is one netCDF4 file:
 Every variable carries ``units`` (UDUNITS) and ``long_name``; coordinates have
 no ``_FillValue``; the file follows CF-1.10. It is written with netCDF4 alone
 (no xarray on a run's path), atomically (a temporary file in the same folder,
-fsync, rename; removed again on any error or signal), and never holds a NaN.
-Reading goes through xarray: :func:`read` one file, :func:`open_runs` a folder
-(the scalars of every run along ``run`` and the profiles per grid, in memory of
-the order of the files' size).
+fsync, rename; removed again on any error or signal), and holds finite numbers
+only. Every variable carries the checksum of its data (``checksum``) and the file
+the checksum of its global attributes (``attributes_checksum``); every reader
+(:func:`read`, :func:`check`, :func:`scalars` and :func:`open_runs`,
+:func:`profiles`) verifies them (:func:`verify`), so a file damaged or changed
+after it was written (a NaN written in place) is refused, naming it and the
+variable. Reading goes through xarray: :func:`read` one file, :func:`open_runs` a
+folder (the scalars of every run along ``run`` and the profiles per grid, in
+memory of the order of the files' size).
 """
 from __future__ import annotations
 
@@ -25,6 +30,7 @@ import datetime
 import errno
 import functools
 import importlib.metadata
+import json
 import os
 import pathlib
 import signal
@@ -32,11 +38,13 @@ import stat
 import subprocess
 import sys
 import tempfile
+import zlib
 
 import numpy as np
 
-from . import __version__
-from .params import ParameterError, RunParams
+from .version import __version__
+from .errors import ParameterError
+from .params import RunParams
 
 #: (units, long_name) of every variable and coordinate of a run file.
 VARIABLES = {
@@ -199,7 +207,7 @@ def _attr_value(value):
 
 def contents(result, command: str | None = None) -> tuple[dict, dict]:
     """(variables, attrs) of a RunResult's file: {name: (dims, value)} in file order (coordinates
-    first) and the global attributes. Raises ValueError naming a variable holding a NaN."""
+    first) and the global attributes. Raises ValueError naming a variable holding a NaN or an inf."""
     p = result.params
     variables = {"x2": (("x2",), result.x2), "t": (("t",), result.t), "t_wall": (("t_wall",), result.t_wall),
                  "scene": ((), p.scene), "scheme": ((), p.scheme), "extension": ((), p.extension),
@@ -216,8 +224,8 @@ def contents(result, command: str | None = None) -> tuple[dict, dict]:
     for name, (dims, value) in variables.items():
         if not isinstance(value, str):
             value = np.asarray(value, dtype=np.int64 if name in ("steps", "pairs") else float)
-            if np.isnan(value).any():
-                raise ValueError(f"refusing to write a run with NaN in {name!r}")
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"refusing to write a run with {_non_finite(value)} in {name!r}")
             variables[name] = (dims, value)
     attrs = {"title": f"sphcore run: {p.scene} flow, {p.scheme} scheme, {p.extension} wall, "
                       f"h = {p.h:g}, h/dx = {p.hdx_used:g}",
@@ -236,18 +244,94 @@ def to_dataset(result, command: str | None = None):
     variables, attrs = contents(result, command)
     coords = {n: v for n, v in variables.items() if n in ("x2", "t", "t_wall") + RUN_KEY}
     data = {n: v for n, v in variables.items() if n not in coords}
-    ds = xr.Dataset(data, coords=coords, attrs=attrs)
+    ds = xr.Dataset(data, coords=coords, attrs={**attrs, ATTRIBUTES_CHECKSUM: attributes_checksum(attrs)})
     for name, var in ds.variables.items():
-        var.attrs.update(units=VARIABLES[name][0], long_name=VARIABLES[name][1])
+        var.attrs.update(units=VARIABLES[name][0], long_name=VARIABLES[name][1], checksum=checksum(variables[name][1]))
     return ds
+
+
+# -- checksums: what sphcore wrote, verified by every reader -----------------------------------
+
+CHECKSUM = "checksum"  # the attribute of every variable: the checksum of its data
+ATTRIBUTES_CHECKSUM = "attributes_checksum"  # the global attribute: the checksum of the other global ones
+
+
+def _crc(data: bytes) -> str:
+    return f"crc32:{zlib.crc32(data):08x}"
+
+
+def checksum(value) -> str:
+    """'crc32:<8 hex digits>' of a variable's value: the UTF-8 text, or the array's dtype, shape and
+    little-endian bytes. CRC-32 finds damage and edits made without sphcore, not a forgery."""
+    array = np.asarray(value)
+    if isinstance(value, str) or array.dtype.kind in "OUS":
+        return _crc(str(array.item() if array.ndim == 0 else value).encode())
+    little = array.dtype.newbyteorder("<")
+    return _crc(f"{little.str}{array.shape}".encode() + np.ascontiguousarray(array, dtype=little).tobytes())
+
+
+def attributes_checksum(attrs: dict) -> str:
+    """The checksum of the global attributes `attrs` (but its own) as netCDF stores them: text as
+    text, numbers as lists of numbers (a list of one number reads back as a number)."""
+    items = []
+    for name in sorted(attrs):
+        if name != ATTRIBUTES_CHECKSUM:
+            value = attrs[name]
+            items.append([name, value if isinstance(value, str) else np.atleast_1d(np.asarray(value)).tolist()])
+    return _crc(json.dumps(items).encode())
+
+
+def _non_finite(values) -> str:
+    return "NaN" if np.isnan(np.asarray(values, dtype=float)).any() else "an inf"
+
+
+def verify(path, data: dict, attrs: dict) -> None:
+    """Raise RunFileError naming `path` and the variable unless every variable of the contract in
+    `data` ({name: (value, its checksum attribute or None)}) holds finite numbers (no run file
+    holds a NaN or an inf) and matches its checksum, and the global attributes `attrs` match theirs."""
+    changed = "damaged, or changed after sphcore wrote it"
+    for name, (value, stored) in data.items():
+        if name not in VARIABLES:
+            continue
+        numeric = not isinstance(value, str) and np.asarray(value).dtype.kind not in "OUS"
+        if numeric and not np.all(np.isfinite(value)):
+            raise RunFileError(f"{path}: {name} holds {_non_finite(value)}, which no run file does ({changed})")
+        if stored is None:
+            raise RunFileError(f"{path}: {name} has no checksum: not a run file of this sphcore (run it again)")
+        if stored != checksum(value):
+            raise RunFileError(f"{path}: {name} does not match its checksum ({changed})")
+    stored = attrs.get(ATTRIBUTES_CHECKSUM)
+    if stored is None:
+        raise RunFileError(f"{path}: no {ATTRIBUTES_CHECKSUM}: not a run file of this sphcore (run it again)")
+    if stored != attributes_checksum(attrs):
+        raise RunFileError(f"{path}: the global attributes do not match their checksum ({changed})")
+
+
+def _verified(path, nc) -> tuple[dict, dict]:
+    """({name: value}, global attrs) of the variables of the contract of an open netCDF4 Dataset,
+    verified (:func:`verify`)."""
+    nc.set_auto_maskandscale(False)
+    data = {}
+    for name, var in nc.variables.items():
+        if name in VARIABLES:
+            try:
+                stored = var.getncattr(CHECKSUM)
+            except AttributeError:
+                stored = None
+            data[name] = (var[...], stored)
+    attrs = nc.__dict__
+    verify(path, data, attrs)
+    return {name: value for name, (value, _) in data.items()}, attrs
 
 
 # -- files --------------------------------------------------------------------
 
 def check_output_path(path) -> None:
     """Raise ParameterError("out: cannot write to '<path>': <reason>") unless a new regular
-    file can be written at `path` (absent, or a regular file to replace); creates nothing.
-    Call it before any work."""
+    file can be written at `path` (absent, or a regular file that can be replaced: not
+    immutable, append-only or another user's in a sticky folder), its name and its temporary
+    name (:func:`temporary_prefix`) fit the file system, and its folder takes new files;
+    creates nothing (a probe file with the temporary name comes and goes). Call it before any work."""
     text = os.fspath(path)
     path = pathlib.Path(text)
 
@@ -256,27 +340,80 @@ def check_output_path(path) -> None:
 
     if text in ("", "-"):
         fail("give a file name (standard output is not a netCDF file)")
-    if path.is_symlink():
-        fail("is a symbolic link (refusing to replace it)")
-    if path.exists():
-        mode = path.stat().st_mode
-        if stat.S_ISDIR(mode):
-            fail("is a directory")
-        if not stat.S_ISREG(mode):
-            fail("is not a regular file (a device, pipe or socket)")
-    folder = path.absolute().parent
-    while not folder.exists():  # nearest existing ancestor: write() creates the rest
-        folder = folder.parent
-    if not folder.is_dir():
-        fail(f"'{folder}' is not a directory")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        fail(f"folder '{folder}' is not writable")
     try:
-        fd, probe = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        folder, missing = path.absolute().parent, []
+        while not os.path.exists(folder):  # nearest existing ancestor (False for a name too long too)
+            folder, missing = folder.parent, [folder.name, *missing]
+        name_max = _name_max(folder)
+        for name in (*missing, path.name):
+            if len(os.fsencode(name)) > name_max:
+                fail(f"the name '{name[:12]}...{name[-8:]}' is {len(os.fsencode(name))} bytes long, more than the "
+                     f"{name_max} a file name may have here")
+        if path.is_symlink():
+            fail("is a symbolic link (refusing to replace it)")
+        if path.exists():
+            mode = path.stat().st_mode
+            if stat.S_ISDIR(mode):
+                fail("is a directory")
+            if not stat.S_ISREG(mode):
+                fail("is not a regular file (a device, pipe or socket)")
+            why = _unreplaceable(path)
+            if why:
+                fail(why)
+        if not folder.is_dir():
+            fail(f"'{folder}' is not a directory")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            fail(f"folder '{folder}' is not writable")
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=temporary_prefix(path.name, name_max), suffix=".tmp")
         os.close(fd)
         os.remove(probe)
-    except OSError as exc:
-        fail(f"folder '{folder}' is not writable ({exc.strerror or exc})")
+    except OSError as exc:  # a path too long, a loop of links, a folder that cannot be searched
+        fail(exc.strerror or str(exc))
+
+
+def _name_max(folder) -> int:
+    """The longest file name (bytes) the file system of `folder` takes."""
+    try:
+        return os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        return 255
+
+
+def temporary_prefix(name: str, name_max: int) -> str:
+    """The start of the temporary name of a write of `name`: '.NAME.', NAME cut so that the
+    whole temporary name (plus mkstemp's 8 characters and '.tmp') fits in `name_max` bytes."""
+    stem = name
+    while len(os.fsencode(f".{stem}.")) + 12 > name_max:
+        stem = stem[:-1]
+    return f".{stem}."
+
+
+#: FS_IOC_GETFLAGS (Linux) and the flags of a file that cannot be replaced (chattr +i, +a)
+_GETFLAGS, _IMMUTABLE, _APPEND_ONLY = 0x80086601, 0x10, 0x20
+
+
+def _unreplaceable(path: pathlib.Path) -> str | None:
+    """Why the regular file `path` cannot be replaced by a rename, or None: immutable or append-only
+    (Linux file attributes, where the file system has them), or another user's in a sticky folder."""
+    try:
+        import fcntl
+
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        try:
+            flags = bytearray(8)
+            fcntl.ioctl(fd, _GETFLAGS, flags, True)
+        finally:
+            os.close(fd)
+        value = int.from_bytes(flags[:4], sys.byteorder)
+        if value & (_IMMUTABLE | _APPEND_ONLY):
+            return f"is {'immutable' if value & _IMMUTABLE else 'append-only'} (chattr), so it cannot be replaced"
+    except (ImportError, OSError):  # no such flags here, or the file cannot be opened to ask
+        pass
+    folder = path.absolute().parent.stat()
+    uid = os.geteuid() if hasattr(os, "geteuid") else 0
+    if folder.st_mode & stat.S_ISVTX and uid not in (0, folder.st_uid, path.stat().st_uid):
+        return "belongs to another user in a sticky folder, so it cannot be replaced"
+    return None
 
 
 class Interrupted(BaseException):
@@ -300,7 +437,8 @@ class DiskFullError(ValueError):
 
 
 def _netcdf(variables: dict, attrs: dict, path: str) -> None:
-    """Write `contents` to `path` with netCDF4: no _FillValue on any variable (none holds a NaN)."""
+    """Write `contents` to `path` with netCDF4: no _FillValue on any variable (none holds a NaN), every
+    variable with the checksum of its data, the global attributes with theirs."""
     import netCDF4
 
     with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
@@ -313,11 +451,12 @@ def _netcdf(variables: dict, attrs: dict, path: str) -> None:
             var.units, var.long_name = VARIABLES[name]
             if name not in ("x2", "t", "t_wall") + RUN_KEY:
                 var.coordinates = coordinates
+            var.checksum = checksum(value)
             if isinstance(value, str):
                 var[...] = np.array(value, dtype=object)
             else:
                 var[...] = value
-        nc.setncatts(attrs)
+        nc.setncatts({**attrs, ATTRIBUTES_CHECKSUM: attributes_checksum(attrs)})
 
 
 def write(result, path, command: str | None = None) -> pathlib.Path:
@@ -336,7 +475,8 @@ def write(result, path, command: str | None = None) -> pathlib.Path:
         except ValueError:  # not the main thread: leave the handlers alone
             handlers = {}
     need = (1 << 20) + sum(np.asarray(v).nbytes for _, v in variables.values() if not isinstance(v, str))
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=temporary_prefix(path.name, _name_max(path.parent)),
+                               suffix=".tmp")
     os.close(fd)
     try:
         _netcdf(variables, attrs, tmp)
@@ -394,8 +534,8 @@ def run_params(attrs: dict) -> RunParams:
 
 def read(path):
     """One run file as an xarray Dataset, loaded into memory (file closed). Raises
-    RunFileError naming the file if it is missing, unreadable (corrupt, truncated) or lacks
-    a variable of the contract."""
+    RunFileError naming the file if it is missing, unreadable (corrupt, truncated), lacks
+    a variable of the contract, or holds data that is not what sphcore wrote (:func:`verify`)."""
     import xarray as xr
 
     path = pathlib.Path(path)
@@ -408,22 +548,26 @@ def read(path):
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise RunFileError(f"{path}: not a readable run file ({reason})") from None
     contract_problem(path, {n: (v.dims, v.dtype.kind in "OUS") for n, v in ds.variables.items()})
+    verify(path, {n: (v.values, v.attrs.get(CHECKSUM)) for n, v in ds.variables.items()}, ds.attrs)
     return ds
 
 
 def check(path) -> None:
-    """Raise RunFileError naming `path` unless it opens as netCDF and holds every variable of the
-    contract: the cheap test (no data read) of :func:`sphcore.pipeline.check_runs`."""
+    """Raise RunFileError naming `path` unless it opens as netCDF, holds every variable of the
+    contract and its data is what sphcore wrote (:func:`verify`): the test of
+    :func:`sphcore.pipeline.check_runs`, without xarray."""
     import netCDF4
 
     path = pathlib.Path(path)
     try:
         with netCDF4.Dataset(path) as nc:
-            variables = _netcdf_variables(nc)
+            contract_problem(path, _netcdf_variables(nc))
+            _verified(path, nc)
+    except RunFileError:
+        raise
     except Exception as exc:
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise RunFileError(f"{path}: not a readable run file ({reason})") from None
-    contract_problem(path, variables)
 
 
 def _netcdf_variables(nc) -> dict:
@@ -440,18 +584,17 @@ def _run_attr(attrs: dict, name: str):
 
 def _scan(path: pathlib.Path, profiles: bool = False) -> dict:
     """The scalars, attrs and sizes (and with `profiles` the arrays) of one run file, read
-    with netCDF4 alone."""
+    with netCDF4 alone and verified (:func:`verify`: every variable is read)."""
     import netCDF4
 
     try:
         with netCDF4.Dataset(path) as nc:
-            names = set(nc.variables)
             contract_problem(path, _netcdf_variables(nc))
-            nc.set_auto_mask(False)
-            values = {n: _item(nc.variables[n][...]) for n in (*RUN_KEY, *SCALARS) if n in names}
-            arrays = {n: np.asarray(nc.variables[n][...]) for n in
-                      ("x2", "t", "t_wall", "u_exact", *PROFILES, *SERIES) if n in names} if profiles else {}
-            return {"values": values, "attrs": {n: nc.getncattr(n) for n in nc.ncattrs()}, "arrays": arrays,
+            data, attrs = _verified(path, nc)
+            values = {n: _item(data[n]) for n in (*RUN_KEY, *SCALARS) if n in data}
+            arrays = {n: np.asarray(data[n]) for n in
+                      ("x2", "t", "t_wall", "u_exact", *PROFILES, *SERIES) if n in data} if profiles else {}
+            return {"values": values, "attrs": attrs, "arrays": arrays,
                     "sizes": {d: len(nc.dimensions[d]) for d in ("x2", "t", "t_wall")}}
     except RunFileError:
         raise
@@ -498,9 +641,11 @@ def open_runs(folder):
     """All ``*.nc`` run files under `folder` (recursively): :func:`scalars` of every run
     along ``run``, selectable by coordinates (``ds.sel(scheme="eulerian", extension="ASM")``).
     Profiles and wall series: :func:`profiles` of a selection (stacked per grid) or
-    :func:`read` of one ``path``. Raises RunFileError for an empty folder or a bad file,
-    naming it."""
+    :func:`read` of one ``path``. Raises RunFileError for a missing or empty folder or a bad
+    file, naming it."""
     folder = pathlib.Path(folder)
+    if not folder.is_dir():
+        raise RunFileError(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")
     paths = sorted(folder.rglob("*.nc"))
     if not paths:
         raise RunFileError(f"{folder}: no run files (*.nc)")
