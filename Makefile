@@ -1,6 +1,10 @@
 # make all  : set up the environment, then build every run, figure, table and report
-# make test : set up the environment, then run the test suite (2 pytest-xdist workers)
+# make test : set up the environment, then run the test suite (2 pytest-xdist workers); it changes
+#             nothing outside the repository and its temporary folders: the Slurm test skips
 # make test-fast : the same without the slow tests (the whole pipeline, Slurm, cold numba compiles)
+# make test-slurm : the Slurm test, which installs slurm-wlm and munge (apt-get, root) if missing and
+#             starts a private single-node Slurm, stopped again at its end (SPHCORE_SLURM_TESTS=1;
+#             one Slurm per machine: it waits for /tmp/sphcore-slurm.lock)
 #
 # Python 3.11, 3.12 or 3.13: the first of python3.11, python3.12, python3.13 that runs, or the one
 # given, `make test PYTHON=python3.13`. The venv is built from that interpreter, and rebuilt when
@@ -12,7 +16,7 @@ PY_VERSION := $(shell $(PYTHON) -c 'import sys; print("%d.%d" % sys.version_info
 STAMP := $(VENV)/.installed-$(PY_VERSION)
 NUMBA_CACHE := $${XDG_CACHE_HOME:-$$HOME/.cache}/sphcore/numba
 
-.PHONY: venv all test test-fast clean clean-venv
+.PHONY: venv all test test-fast test-slurm clean clean-venv
 
 venv: $(STAMP)
 
@@ -37,6 +41,10 @@ test: venv
 
 test-fast: venv
 	$(VENV)/bin/python -m pytest -q -n 2 -m "not slow"
+
+test-slurm: venv
+	SPHCORE_SLURM_TESTS=1 $$(command -v flock >/dev/null && echo flock /tmp/sphcore-slurm.lock) \
+		$(VENV)/bin/python -m pytest -q tests/test_slurm.py
 
 # Generated files only: the environment ($(VENV)) and committed results stay. numba's cache of
 # sphcore goes too (every source state; `python -m sphcore clean-cache` does the same).

@@ -23,6 +23,7 @@ import pandas as pd
 import pytest
 
 from sphcore import io, pipeline
+import slurm_cluster as cluster
 from slurm_cluster import slurm_cluster  # noqa: F401  (the session fixture)
 
 pytestmark = pytest.mark.slow
@@ -48,10 +49,62 @@ def _snakemake(workdir: Path, *args, env=None, timeout=BUDGET_S):
     try:
         out, _ = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGTERM)
-        out, _ = proc.communicate(timeout=30)
+        os.killpg(proc.pid, signal.SIGTERM)  # snakemake cancels its Slurm jobs
+        try:
+            out, _ = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:  # what the test started, it stops
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, _ = proc.communicate()
         pytest.fail(f"snakemake did not finish in {timeout} s:\n{out[-4000:]}", pytrace=False)
     return proc.returncode, out
+
+
+#: a stand-in for a test session: starts a cluster that belongs to it, says so, and waits to be killed
+OWNER = """
+import os, subprocess, sys, time
+proc = subprocess.run(["bash", sys.argv[1], "start", sys.argv[2]], capture_output=True, text=True,
+                      env={**os.environ, "CLUSTER_OWNER_PID": str(os.getpid())})
+print(proc.returncode, flush=True)
+time.sleep(900)
+"""
+
+
+def _daemons_of(directory: Path) -> list:
+    """(pid, name) of the slurmctld, slurmd and munged whose command line names `directory`."""
+    found = []
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            name = (proc / "comm").read_text().strip()
+            if name in ("slurmctld", "slurmd", "munged") and str(directory) in (proc / "cmdline").read_text():
+                found.append((int(proc.name), name))
+        except OSError:
+            continue
+    return found
+
+
+def test_a_session_killed_with_its_cluster_up_leaves_no_daemon(tmp_path):
+    """What the tests start they stop, even when killed: cluster.sh's watchdog stops the cluster of
+    a SIGKILLed owner. Runs before the session's cluster starts (one Slurm per machine)."""
+    if not cluster.asked():
+        pytest.skip(cluster.NOT_ASKED)
+    directory = tmp_path / "cluster"
+    owner = subprocess.Popen([sys.executable, "-c", OWNER, str(cluster.SCRIPT), str(directory)],
+                             stdout=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        assert owner.stdout.readline().strip() == "0", "cluster.sh start failed"
+        assert {name for _, name in _daemons_of(directory)} == {"slurmctld", "slurmd", "munged"}
+        os.killpg(owner.pid, signal.SIGKILL)
+        owner.wait(timeout=30)
+        deadline = time.monotonic() + 60
+        while _daemons_of(directory) and time.monotonic() < deadline:
+            time.sleep(0.5)
+        assert _daemons_of(directory) == [], "the cluster outlived its killed owner"
+        assert not Path("/run/slurm/conf/slurm.conf").is_symlink() or \
+            os.readlink("/run/slurm/conf/slurm.conf") != str(directory / "slurm.conf")
+    finally:
+        if owner.poll() is None:
+            os.killpg(owner.pid, signal.SIGKILL)
+        cluster.cluster_sh("stop", str(directory), timeout=120)
 
 
 def test_the_tiny_pipeline_runs_through_sbatch_with_runs_grouped(slurm_cluster, tmp_path, record_property):  # noqa: F811

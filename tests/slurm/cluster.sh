@@ -3,7 +3,8 @@
 #
 #   cluster.sh start DIR    install slurm-wlm + munge with apt if absent, write DIR/slurm.conf,
 #                           start munged, slurmctld and slurmd on it, wait until the node is
-#                           idle, print `export SLURM_CONF=DIR/slurm.conf`
+#                           idle, print `export SLURM_CONF=DIR/slurm.conf`; a watchdog stops the
+#                           cluster when its owner (CLUSTER_OWNER_PID) exits, however it exits
 #   cluster.sh stop DIR     cancel its jobs, `scontrol shutdown`, stop its munged: no daemon left
 #   cluster.sh status DIR   print the daemons and the node state; exit 0 only if it is usable
 #   cluster.sh install DIR  only install slurm-wlm + munge with apt if absent (apt's log in DIR)
@@ -300,6 +301,7 @@ start() {
     if [[ $state =~ ^(idle|mixed|allocated|completing)$ ]]; then
         link_conf
         echo "$OWNER_PID" >"$DIR/run/owner"
+        start_watchdog
         log "already running (node $state)"
         echo "export SLURM_CONF=$CONF"
         return 0
@@ -338,11 +340,30 @@ start() {
         sleep 0.5
     done
     log "node $NODE idle ($(nproc) CPUs, partition $PARTITION) after $((SECONDS - t0)) s"
+    start_watchdog
     echo "export SLURM_CONF=$CONF"
 }
 
+# A process of its own session (a kill of the owner's process group does not reach it) that
+# stops this cluster once its owner is gone: the test session's end, a SIGKILL, a crash.
+start_watchdog() {
+    alive "$OWNER_PID" || return 0
+    alive "$(pid_of "$DIR/run/watchdog.pid")" && return 0
+    setsid bash -c '
+        owner=$1; shift
+        while [[ -e /proc/$owner ]] && [[ $(cut -d")" -f2 /proc/$owner/stat 2>/dev/null | cut -c2) != Z ]]; do
+            sleep 1
+        done
+        exec bash "$@"' watchdog "$OWNER_PID" "${BASH_SOURCE[0]}" stop "$DIR" \
+        </dev/null >>"$DIR/log/watchdog.log" 2>&1 &
+    echo $! >"$DIR/run/watchdog.pid"
+}
+
 stop_cluster() {
-    local quiet=${1:-}
+    local quiet=${1:-} watchdog
+    watchdog=$(pid_of "$DIR/run/watchdog.pid")
+    if [[ -n $watchdog && $watchdog != $$ ]] && alive "$watchdog"; then kill "$watchdog" 2>/dev/null || true; fi
+    rm -f "$DIR/run/watchdog.pid"
     if [[ -s $CONF ]] && alive "$(ctld_pid)"; then
         # cancel the jobs first: `scontrol shutdown` leaves running job steps alive
         if [[ -n $(timeout 10 squeue -h -o %i 2>/dev/null) ]]; then
