@@ -5,19 +5,25 @@ Cases: the CLI (`python -m sphcore run/inspect`, run in-process through `cli.mai
 API (`RunParams`, `io.read`, `open_runs`) and, in tests/test_workflow.py's config section, the
 pipeline config.
 """
+import decimal
 import os
 import shutil
 import stat
+import subprocess
+from fractions import Fraction
 
+import netCDF4
 import numpy as np
 import pytest
 
 import sphcore
-from sphcore import ParameterError, RunParams, cli, io
+from sphcore import ParameterError, RunParams, cli, io, pipeline
 from sphcore import params as params_module
 from conftest import fake_result  # tests/ is on sys.path (pytest imports conftest.py from there)
 
 GOOD = {"--scheme": "eulerian", "--extension": "ASM", "--h": "1/10", "--hdx": "2"}
+PARTICLES = {"--scheme": "lagrangian", "--model": "particles"}
+WCSPH = {"--scheme": "lagrangian", "--model": "wcsph"}
 
 # (id, changes to GOOD (None deletes), words the one-line message must contain)
 CLI_CASES = [
@@ -80,6 +86,28 @@ CLI_CASES = [
     ("L1 below dx", {"--scheme": "lagrangian", "--L1": "0.01"}, ["--L1", "dx = 0.05"]),
     ("kernel_dim not an integer", {"--kernel-dim": "2.0"}, ["--kernel-dim", "2.0"]),
     ("snapshot time not a number", {"--snapshot-times": "0.1,abc"}, ["--snapshot-times", "abc"]),
+    # numbers a model cannot compute: refused before any work, naming the parameter (wcsph.check)
+    ("wcsph: c_sound_factor 1e-300, c0^2 underflows", {**WCSPH, "--c-sound-factor": "1e-300"},
+     ["--c-sound-factor", "c0^2 = 0"]),
+    ("wcsph: c_sound_factor 1e308, c0^2 overflows", {**WCSPH, "--c-sound-factor": "1e308"},
+     ["--c-sound-factor", "c0^2 = inf"]),
+    ("wcsph: background pressure 1e200", {**WCSPH, "--background-pressure": "1e200"},
+     ["--background-pressure", "rounds"]),
+    ("wcsph: background pressure 1e200, summation density", {**WCSPH, "--background-pressure": "1e200",
+                                                              "--density": "summation"},
+     ["--background-pressure", "rounds"]),
+    ("wcsph: couette u_top 1e300", {**WCSPH, "--scene": "couette", "--u-top": "1e300"}, ["--u-top", "overflows"]),
+    ("couette u_top 1e300 (velocities squared overflow)", {"--scene": "couette", "--u-top": "1e300"},
+     ["--u-top", "overflows"]),
+    # every bound that sets dt goes through the step budget, naming the parameter that made dt small
+    ("particles: a gap of 1e-12 for TAK (the operator bound, before the build)",
+     {**PARTICLES, "--extension": "TAK", "--gap": "1e-12", "--t-max": "0.05"}, ["--gap", "years", "30 days"]),
+    ("particles: a gap of 1e-300 for TAK", {**PARTICLES, "--extension": "TAK", "--gap": "1e-300"},
+     ["--gap", "time steps"]),
+    ("wcsph: cfl of 1e-300", {**WCSPH, "--cfl": "1e-300"}, ["--cfl", "time steps"]),
+    ("dt_factor of 1e-6 on a fine grid (past the time budget, found with the operator bound)",
+     {"--extension": "TAK", "--h": "1/60", "--hdx": "20", "--dt-factor": "1e-6"}, ["--dt-factor", "30 days"]),
+    ("L1 of 1e300 (a count of 300 digits)", {**PARTICLES, "--L1": "1e300"}, ["--L1", "GiB", "4e+302 particles"]),
 ]
 
 
@@ -97,9 +125,9 @@ def test_cli_bad_argument(changes, words, tmp_path, capsys):
     out = tmp_path / "run.nc"
     code = cli.main(argv_of(changes, out))
     captured = capsys.readouterr()
-    assert code != 0
+    assert code == 2
     lines = captured.err.strip().splitlines()
-    assert len(lines) == 1, captured.err
+    assert len(lines) == 1 and len(lines[0]) < 400, captured.err
     for word in words:
         assert word in lines[0], (word, lines[0])
     assert "Traceback" not in captured.err
@@ -160,6 +188,74 @@ def test_cli_refuses_an_output_that_is_not_a_regular_file(make, words, tmp_path,
         assert stat.S_ISFIFO(out.stat().st_mode)
 
 
+#: --out names the file system cannot take, found before the run: (id, path in tmp_path, words)
+LONG_NAME_CASES = [
+    ("a file name of 300 characters", lambda tmp: tmp / ("a" * 297 + ".nc"), ["--out", "300 bytes long"]),
+    ("a new folder name of 260 characters", lambda tmp: tmp / ("b" * 260) / "run.nc", ["--out", "260 bytes long"]),
+]
+
+
+@pytest.mark.parametrize("where, words", [c[1:] for c in LONG_NAME_CASES], ids=[c[0] for c in LONG_NAME_CASES])
+def test_cli_refuses_a_name_too_long_before_the_run(where, words, tmp_path, capsys):
+    code = cli.main(argv_of({}, where(tmp_path)))
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and captured.out == "", captured.err
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_name_that_fits_is_written_whatever_its_temporary_name(tmp_path, capsys):
+    """250 characters fit a file name (255 bytes), '.NAME.XXXXXXXX.tmp' would not: the temporary
+    name is cut to fit, and the run is written."""
+    out = tmp_path / ("c" * 247 + ".nc")
+    assert cli.main(argv_of({}, out)) == 0, capsys.readouterr().err
+    assert sorted(tmp_path.iterdir()) == [out]
+    io.read(out)
+
+
+def test_cli_refuses_an_immutable_output_before_the_run(tmp_path, capsys):
+    """A file that cannot be replaced (chattr +i) is refused before any work, the file untouched."""
+    out = tmp_path / "run.nc"
+    out.write_text("keep me")
+    if subprocess.run(["chattr", "+i", str(out)], capture_output=True).returncode != 0:
+        pytest.skip("chattr +i is not permitted here (needs root with CAP_LINUX_IMMUTABLE on ext4, xfs, btrfs)")
+    try:
+        code = cli.main(argv_of({}, out))
+        captured = capsys.readouterr()
+    finally:
+        subprocess.run(["chattr", "-i", str(out)], check=True)
+    lines = captured.err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "immutable" in lines[0] and captured.out == "", captured.err
+    assert out.read_text() == "keep me" and sorted(tmp_path.iterdir()) == [out]
+
+
+QUICK = "--scheme eulerian --extension ASM --h 1/10 --hdx 2"
+#: bad batches: (id, the run strings ({tmp}: the test's folder), words of the one line, files left)
+BATCH_CASES = [
+    ("an unclosed quote", [f"{QUICK} --out '{{tmp}}/a.nc"], ["run 1 of 1", "No closing quotation"], []),
+    ("two runs onto one file", [f"{QUICK} --out {{tmp}}/a.nc", f"{QUICK} --tol 0.05 --out {{tmp}}/./a.nc"],
+     ["run 2 of 2", "--out", "also the output of run 1"], []),
+    ("a bad value in the second run", [f"{QUICK} --out {{tmp}}/a.nc", f"{QUICK} --h 1/0 --out {{tmp}}/b.nc"],
+     ["run 2 of 2", "--h", "1/0"], []),
+    ("a run refused once its problem is built", [f"{QUICK} --out {{tmp}}/a.nc",
+                                                  "--scheme eulerian --extension TAK --h 1/60 --hdx 20 "
+                                                  "--dt-factor 1e-6 --out {tmp}/b.nc"],
+     ["run 2 of 2", "--dt-factor"], ["a.nc"]),
+]
+
+
+@pytest.mark.parametrize("runs, words, left", [c[1:] for c in BATCH_CASES], ids=[c[0] for c in BATCH_CASES])
+def test_a_bad_batch_is_one_line_naming_the_run(runs, words, left, tmp_path, capsys):
+    code = cli.main(["batch", *(run.format(tmp=tmp_path) for run in runs)])
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if line.startswith("sphcore")]
+    assert code == 2 and len(err) == 1 and err[0].startswith("sphcore batch: error: "), err
+    for word in words:
+        assert word in err[0], (word, err[0])
+    assert sorted(p.name for p in tmp_path.iterdir()) == left
+
+
 @pytest.fixture(scope="module")
 def good_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("good") / "good.nc"
@@ -167,7 +263,7 @@ def good_file(tmp_path_factory):
     return path
 
 
-DAMAGED_CASES = ["garbage", "truncated", "empty", "missing", "not netcdf text"]
+DAMAGED_CASES = ["garbage", "truncated", "empty", "missing", "not netcdf text", "a NaN written in place"]
 
 
 @pytest.mark.parametrize("damage", DAMAGED_CASES)
@@ -182,6 +278,8 @@ def test_inspect_and_open_runs_refuse_damaged_files(damage, good_file, tmp_path,
         bad.write_bytes(b"")
     elif damage == "not netcdf text":
         bad.write_text("h,slip\n0.1,0.3\n")
+    elif damage == "a NaN written in place":
+        nan_in_place(bad, good_file, "u")
     code = cli.main(["inspect", str(bad)])
     err = capsys.readouterr().err.strip().splitlines()
     assert code != 0 and len(err) == 1 and "bad.nc" in err[0]
@@ -197,6 +295,40 @@ def _contract_edit(edit):
     return make
 
 
+def nan_in_place(path, good, name, value=np.nan):
+    """A copy of `good` with `value` written in place into the first entry of `name` by netCDF4
+    (the file's structure intact, its checksums not updated)."""
+    shutil.copy(good, path)
+    with netCDF4.Dataset(path, "a") as nc:
+        nc.variables[name][(0,) * nc.variables[name].ndim] = value
+
+
+def bytes_in_place(path, good, name, value=np.nan):
+    """A copy of `good` with the bytes of the first float of `name` overwritten by those of `value`
+    (as a disk or a tool that knows nothing of netCDF would)."""
+    data = bytearray(good.read_bytes())
+    with netCDF4.Dataset(good) as nc:
+        first = np.asarray(nc.variables[name][...], dtype="<f8").ravel()[:2].tobytes()
+    at = data.find(first)
+    assert at > 0 and data.find(first, at + 1) < 0, "the first two values must be unique in the file"
+    data[at:at + 8] = np.array([value], dtype="<f8").tobytes()
+    path.write_bytes(bytes(data))
+
+
+def _set_attribute(path, good, **attrs):
+    shutil.copy(good, path)
+    with netCDF4.Dataset(path, "a") as nc:
+        nc.setncatts(attrs)
+
+
+def _without_checksums(path, good):
+    ds = io.to_dataset(fake_result())
+    for var in ds.variables.values():
+        var.attrs.pop(io.CHECKSUM)
+    ds.attrs.pop(io.ATTRIBUTES_CHECKSUM)
+    ds.to_netcdf(path)
+
+
 #: damaged run files: (id, make(path, good_file)); every reader must name the file in one line
 READ_CASES = [
     ("garbage", lambda path, good: path.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(range(256)) * 8)),
@@ -209,8 +341,21 @@ READ_CASES = [
     ("a 1D profile", _contract_edit(lambda ds: ds.drop_vars("u").assign(u=("x2", np.zeros(ds.sizes["x2"]))))),
     ("text for a number", _contract_edit(lambda ds: ds.assign_coords(h="small"))),
 ]
+#: files whose structure is intact but whose data is not what sphcore wrote: (id, make, the name
+#: the message must give besides the file)
+CONTRACT_CASES = [
+    ("a NaN written in place into u", lambda path, good: nan_in_place(path, good, "u"), "u"),
+    ("an inf written in place into slip", lambda path, good: nan_in_place(path, good, "slip", np.inf), "slip"),
+    ("a finite value changed in place in lap", lambda path, good: nan_in_place(path, good, "lap", 1.5), "lap"),
+    ("a NaN in the bytes of t_wall", lambda path, good: bytes_in_place(path, good, "t_wall"), "t_wall"),
+    ("a changed value in the bytes of x2", lambda path, good: bytes_in_place(path, good, "x2", 0.5), "x2"),
+    ("an attribute changed in place", lambda path, good: _set_attribute(path, good, tol=0.2), "attributes"),
+    ("no checksums (not written by sphcore)", _without_checksums, "checksum"),
+]
+READ_CASES += [case[:2] for case in CONTRACT_CASES]
 READERS = {
     "read": lambda good, bad: io.read(bad),
+    "check": lambda good, bad: io.check(bad),
     "scalars": lambda good, bad: io.scalars([good, bad]),
     "open_runs": lambda good, bad: sphcore.open_runs(bad.parent),
     "profiles": lambda good, bad: io.profiles(io.scalars([good, bad])),
@@ -229,9 +374,32 @@ def test_every_reader_names_a_damaged_file(make, reader, tmp_path):
     assert str(bad) in message and "\n" not in message, message
 
 
-def test_open_runs_on_an_empty_folder(tmp_path):
-    with pytest.raises(io.RunFileError, match=str(tmp_path.name)):
-        sphcore.open_runs(tmp_path)
+@pytest.mark.parametrize("reader", sorted(READERS))
+@pytest.mark.parametrize("make, name", [c[1:] for c in CONTRACT_CASES], ids=[c[0] for c in CONTRACT_CASES])
+def test_every_reader_names_the_file_and_the_variable_of_a_changed_file(make, name, reader, tmp_path):
+    good = io.write(fake_result(two_d=True), tmp_path / "good.nc")
+    bad = tmp_path / "bad.nc"
+    make(bad, good)
+    with pytest.raises(io.RunFileError) as info:
+        READERS[reader](good, bad)
+    message = str(info.value)
+    assert message.startswith(f"{bad}: ") and name in message and "\n" not in message, message
+
+
+#: open_runs on what is not a folder of run files: (id, make(tmp_path) -> the path, words)
+FOLDER_CASES = [
+    ("an empty folder", lambda tmp: tmp, ["no run files"]),
+    ("a missing folder", lambda tmp: tmp / "missing_dir", ["missing_dir", "no such folder"]),
+    ("a file", lambda tmp: io.write(fake_result(), tmp / "one.nc"), ["one.nc", "not a folder"]),
+]
+
+
+@pytest.mark.parametrize("make, words", [c[1:] for c in FOLDER_CASES], ids=[c[0] for c in FOLDER_CASES])
+def test_open_runs_says_what_the_folder_is(make, words, tmp_path):
+    with pytest.raises(io.RunFileError) as info:
+        sphcore.open_runs(make(tmp_path))
+    for word in words:
+        assert word in str(info.value), (word, str(info.value))
 
 
 API_CASES = [
@@ -259,7 +427,38 @@ API_CASES = [
     ("t_max of 1e300", dict(t_max=1e300), "t_max"),
     ("mu of 1e-308 (the velocity scale overflows)", dict(mu=1e-308), "mu"),
     ("a seed past int64 (the file could not hold it)", dict(seed=10 ** 30), "seed"),
+    ("wcsph: c_sound_factor 1e-300", dict(scheme="lagrangian", model="wcsph", c_sound_factor=1e-300),
+     "c_sound_factor"),
+    ("wcsph: background pressure 1e200", dict(scheme="lagrangian", model="wcsph", background_pressure=1e200),
+     "background_pressure"),
+    ("couette: u_top 1e300", dict(scene="couette", u_top=1e300), "u_top"),
 ]
+
+#: what sphcore.run refuses before any work: (id, the argument, the exception, words of its message)
+RUN_CASES = [
+    ("a dict", dict(scheme="eulerian", extension="ASM", h=0.1, hdx=2), TypeError, ["RunParams", "dict"]),
+    ("None", None, TypeError, ["RunParams", "NoneType"]),
+    ("a string", "x", TypeError, ["RunParams", "'x'"]),
+    ("a TAK gap of 1e-12 (82 years)", RunParams(scheme="lagrangian", model="particles", extension="TAK", h=0.1,
+                                                hdx=2, gap=1e-12, t_max=0.05), ParameterError, ["gap:", "years"]),
+]
+
+
+@pytest.mark.parametrize("argument, error, words", [c[1:] for c in RUN_CASES], ids=[c[0] for c in RUN_CASES])
+def test_run_refuses_before_any_work(argument, error, words):
+    with pytest.raises(error) as info:
+        sphcore.run(argument)
+    message = str(info.value)
+    assert "\n" not in message and type(info.value) is error, message
+    for word in words:
+        assert word in message, (word, message)
+
+
+def test_the_config_refuses_the_case_the_cli_refuses():
+    """The pipeline checks every run as the CLI does (`params.check_resources`): the TAK gap too."""
+    fields = dict(scheme="lagrangian", model="particles", extension="TAK", h=0.1, hdx=2, gap=1e-12, t_max=0.05)
+    with pytest.raises(pipeline.ConfigError, match=r"cases\.gap_case\.gap: .*years"):
+        pipeline.params(fields, {}, "cases.gap_case")
 
 #: what the Python API accepts beyond plain floats and ints: (id, changes, field, value RunParams keeps)
 API_ACCEPTS = [
@@ -270,6 +469,9 @@ API_ACCEPTS = [
     ("snapshot times as text", dict(snapshot_times="0.2, 1/10"), "snapshot_times", (0.1, 0.2)),
     ("snapshot times as a list", dict(snapshot_times=[0.2, "1/10"]), "snapshot_times", (0.1, 0.2)),
     ("snapshot times as an array", dict(snapshot_times=np.array([0.1])), "snapshot_times", (0.1,)),
+    ("a Fraction jitter", dict(scheme="lagrangian", jitter=Fraction(1, 10)), "jitter", 0.1),
+    ("a Decimal h", dict(h=decimal.Decimal("0.1")), "h", 0.1),
+    ("Fraction snapshot times", dict(snapshot_times=[Fraction(1, 5), Fraction(1, 10)]), "snapshot_times", (0.1, 0.2)),
 ]
 
 
@@ -335,16 +537,33 @@ CAMPAIGN = {
     "CLI arguments (CLI_CASES)": lambda: len(CLI_CASES),
     "unwritable --out (UNWRITABLE_CASES)": lambda: len(UNWRITABLE_CASES),
     "--out not a regular file (OUTPUT_CASES)": lambda: len(OUTPUT_CASES),
+    "--out names too long (LONG_NAME_CASES)": lambda: len(LONG_NAME_CASES),
+    "--out immutable": lambda: 1,
+    "bad batches (BATCH_CASES)": lambda: len(BATCH_CASES),
     "damaged files for inspect and open_runs (DAMAGED_CASES)": lambda: len(DAMAGED_CASES),
-    "damaged files for every reader (READ_CASES)": lambda: len(READ_CASES),
-    "an empty folder for open_runs": lambda: 1,
+    "damaged files for every reader (READ_CASES, CONTRACT_CASES among them)": lambda: len(READ_CASES),
+    "not a folder of runs for open_runs (FOLDER_CASES)": lambda: len(FOLDER_CASES),
     "API parameters (API_CASES)": lambda: len(API_CASES),
+    "API: what run refuses (RUN_CASES)": lambda: len(RUN_CASES),
     "API: the support wider than the channel": lambda: 1,
     "API: a run past the memory": lambda: 1,
+    "config: the TAK gap": lambda: 1,
 }
 
 
 def test_campaign_size():
-    """Count the bad inputs so that the campaign cannot shrink unnoticed (101 at this writing)."""
+    """Count the bad inputs so that the campaign cannot shrink unnoticed (101 before the
+    checksums, the model checks and the step budget of every bound; 137 with them)."""
     counts = {name: count() for name, count in CAMPAIGN.items()}
-    assert sum(counts.values()) >= 101, counts
+    assert sum(counts.values()) >= 137, counts
+
+
+def test_a_velocity_scale_just_below_the_limit_runs_linearly(tmp_path):
+    """Couette is linear in u_top: at u_top = 1e140 (below the limit of 1.3e147 m/s; tol scaled with
+    it) the run is the u_top = 1 run times 1e140, to rounding, and its file is finite."""
+    base = RunParams(scheme="eulerian", extension="ASM", h=0.1, hdx=2, scene="couette", u_top=1.0)
+    big = sphcore.run(base.replace(u_top=1e140, tol=base.tol * 1e140))
+    small = sphcore.run(base)
+    assert big.steps == small.steps and big.stop_reason == small.stop_reason
+    np.testing.assert_allclose(big.u[-1] / 1e140, small.u[-1], rtol=1e-12, atol=1e-14)
+    io.read(io.write(big, tmp_path / "big.nc"))

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sphcore import cli, io
@@ -351,3 +352,151 @@ def test_clean_cache_removes_every_cache_folder(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert not (tmp_path / "cache/sphcore/numba").exists() and not (tmp_path / f"sphcore-numba-{os.getuid()}").exists()
     assert "removed" in proc.stdout
+
+
+# -- a model whose numbers are not finite: refused, or the last finite state kept ----------------
+
+ROWS = dict(scheme="lagrangian", model="rows", extension="U0M", h=0.25, hdx=2.0, t_max=0.05)
+
+
+def _poison_rows(monkeypatch, after: int):
+    """The row model's evaluations from the `after`-th on give a NaN Laplacian in one row."""
+    from sphcore.schemes import rows
+
+    real, calls = rows.RowModel.evaluate, {"n": 0}
+
+    def evaluate(self):
+        real(self)
+        calls["n"] += 1
+        if calls["n"] > after:
+            self.lap[1] = np.nan
+    monkeypatch.setattr(rows.RowModel, "evaluate", evaluate)
+    return calls
+
+
+def test_a_model_that_cannot_evaluate_its_initial_state_is_refused(monkeypatch, tmp_path, capsys):
+    """No state of the run is finite: a ParameterError (the CLI: status 2, one line, no file), never
+    a result holding NaN."""
+    import sphcore
+
+    _poison_rows(monkeypatch, after=0)
+    with pytest.raises(sphcore.ParameterError, match=r"evaluation of the initial state not finite \(mu <Lap u>"):
+        sphcore.run(sphcore.RunParams(**ROWS))
+    argv = ["run", *[f"--{k.replace('_', '-')}={v}" for k, v in ROWS.items()], "--out", str(tmp_path / "r.nc")]
+    code = cli.main(argv)
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("sphcore")]
+    assert code == 2 and len(err) == 1 and "initial state" in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_measurement_that_turns_non_finite_stops_the_run_with_the_last_finite_state(monkeypatch, tmp_path):
+    import sphcore
+
+    _poison_rows(monkeypatch, after=12)  # the build, the warm-up's copy and step, then two per step
+    result = sphcore.run(sphcore.RunParams(**ROWS))
+    assert result.stop_reason == "diverged" and result.steps == 4
+    assert np.all(np.isfinite(result.lap)) and np.all(np.isfinite(result.u))
+    io.read(io.write(result, tmp_path / "r.nc"))
+
+
+def test_a_steady_solve_that_is_not_finite_keeps_the_initial_state(monkeypatch):
+    import sphcore
+    from sphcore.schemes.column_operator import ColumnOperator
+
+    monkeypatch.setattr(ColumnOperator, "solve", lambda self, rhs: np.full_like(rhs, np.nan))
+    p = sphcore.RunParams(scheme="eulerian", extension="ASM", h=0.1, hdx=2, integrator="steady")
+    result = sphcore.run(p)
+    assert result.stop_reason == "diverged" and np.array_equal(result.u[-1], result.u_exact)
+
+
+def test_a_write_that_fails_after_the_run_is_one_line(monkeypatch, tmp_path, capsys):
+    """What check_output_path cannot foresee (the file made immutable during the run): status 1,
+    one line, no temporary file, the old file kept."""
+    out = tmp_path / "run.nc"
+    out.write_text("old")
+
+    def refuse(src, dst):
+        raise PermissionError(1, "Operation not permitted")
+    monkeypatch.setattr(io.os, "replace", refuse)
+    code = cli.main([*GOOD_RUN, "--out", str(out)])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("sphcore")]
+    assert code == 1 and err == [f"sphcore run: error: cannot write {out}: Operation not permitted; nothing written"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc"] and out.read_text() == "old"
+
+
+# -- what the run records and says ------------------------------------------------------------
+
+def test_threads_beyond_numbas_are_recorded_as_used_and_said_once(tmp_path, capsys):
+    import numba
+
+    most = numba.config.NUMBA_NUM_THREADS
+    runs = [f"--scheme eulerian --extension ASM --h 1/10 --hdx 2 --tol {tol} --out {tmp_path}/{tol}.nc"
+            for tol in ("0.1", "0.05")]
+    assert cli.main(["batch", "--threads", str(most + 62), *runs]) == 0
+    notes = [line for line in capsys.readouterr().err.splitlines() if "clipped" in line or "requested" in line]
+    assert len(notes) == 1 and f"--threads {most + 62} clipped to {most}" in notes[0], notes
+    for tol in ("0.1", "0.05"):
+        assert io.read(tmp_path / f"{tol}.nc").attrs["threads"] == most
+
+
+def test_the_api_records_the_threads_that_ran():
+    import numba
+
+    import sphcore
+
+    result = sphcore.run(sphcore.RunParams(scheme="eulerian", extension="ASM", h=0.1, hdx=2, threads=64))
+    assert result.params.threads == numba.config.NUMBA_NUM_THREADS
+    assert [n for n in result.notes if n.startswith("threads: 64 requested")]
+
+
+def test_ten_thousand_missed_snapshot_times_make_one_short_note():
+    import sphcore
+
+    times = np.linspace(0.5, 2.0, 10000)
+    result = sphcore.run(sphcore.RunParams(scheme="eulerian", extension="ASM", h=0.1, hdx=2, snapshot_times=times))
+    assert result.stop_reason == "converged"
+    notes = [n for n in result.notes if n.startswith("snapshot times")]
+    assert len(notes) == 1 and len(notes[0]) < 200 and "(10000 times)" in notes[0], notes
+
+
+# -- clean-cache ---------------------------------------------------------------------------------
+
+def test_clean_cache_removes_a_file_where_its_folder_belongs_and_says_what_it_could_not(tmp_path):
+    env = clean_env(XDG_CACHE_HOME=tmp_path / "cache", TMPDIR=tmp_path)
+    (tmp_path / "cache" / "sphcore").mkdir(parents=True)
+    (tmp_path / "cache" / "sphcore" / "numba").write_text("not a folder")
+    stuck = tmp_path / f"sphcore-numba-{os.getuid()}"
+    (stuck / "0123").mkdir(parents=True)
+    (stuck / "0123" / "f.nbi").write_bytes(b"x")
+    subprocess.run(["chattr", "+i", str(stuck / "0123")], capture_output=True)  # where permitted: cannot go
+    try:
+        proc = subprocess.run([sys.executable, "-m", "sphcore", "clean-cache"], env=env, cwd=ROOT,
+                              capture_output=True, text=True, timeout=120)
+        immutable = (stuck / "0123").exists()
+    finally:
+        subprocess.run(["chattr", "-i", str(stuck / "0123")], capture_output=True)
+    assert not (tmp_path / "cache" / "sphcore" / "numba").exists()
+    assert f"removed {tmp_path / 'cache' / 'sphcore' / 'numba'}" in proc.stdout.splitlines()
+    if immutable:
+        assert proc.returncode == 1 and f"removed {stuck}" not in proc.stdout, proc.stdout
+        errors = [line for line in proc.stderr.splitlines() if "clean-cache" in line]
+        assert len(errors) == 1 and errors[0].startswith(f"sphcore clean-cache: error: cannot remove {stuck}: "), \
+            proc.stderr
+    else:
+        assert proc.returncode == 0 and f"removed {stuck}" in proc.stdout.splitlines(), proc.stdout
+
+
+# -- the test suite changes nothing outside the repository unless asked ---------------------------
+
+def test_the_slurm_tests_skip_unless_asked_saying_how_to_run_them(tmp_path):
+    """`make test` installs and starts no Slurm: without SPHCORE_SLURM_TESTS=1 the Slurm tests skip
+    before cluster.sh runs, and say how to run them."""
+    env = {k: v for k, v in os.environ.items() if k != "SPHCORE_SLURM_TESTS"}
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider",
+                           str(ROOT / "tests" / "test_slurm.py"), "--basetemp", str(tmp_path / "t")],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    skips = [line for line in proc.stdout.splitlines() if line.startswith("SKIPPED")]
+    assert len(skips) == 2 and all("make test-slurm" in line and "SPHCORE_SLURM_TESTS=1" in line for line in skips), \
+        proc.stdout[-3000:]
+    assert not list((tmp_path / "t").rglob("slurm.conf"))
