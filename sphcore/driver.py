@@ -53,14 +53,18 @@ HEAD = 11  # steps 0..10 always kept
 TAIL = 1024  # decimated buffer length (series <= HEAD + TAIL + 1 points)
 
 #: everything observe() writes: wall series (head, tail, last; counters = [n_tail, stride]),
-#: snapshots (snaps[0..2] = u, lap, u_std of the layers at snap_steps) and the wall functionals
+#: snapshots (snaps[0..2] = u, lap, u_std of the layers at snap_steps), the wall functionals
 #: (wall_idx, wall_w, wall_off: u_wall[side] = wall_w . u[wall_idx] + wall_off; lap_idx: the
-#: layer whose mu <Lap u> is the wall's)
-Record = collections.namedtuple("Record", "head tail last counters snap_steps snaps wall_idx wall_w wall_off lap_idx")
+#: layer whose mu <Lap u> is the wall's) and the time window (window_steps = [first step, first
+#: step of its second half], -1: no window; window_sum[half] = sum of the layer velocities over
+#: the half's steps, window_count[half] their number)
+Record = collections.namedtuple("Record", "head tail last counters snap_steps snaps wall_idx wall_w wall_off lap_idx "
+                                "window_steps window_sum window_count")
 
 
-def make_record(walls, lap_idx, n_layers: int, snap_steps) -> Record:
-    """A Record for layers of size n_layers; walls = (bottom, top) functionals (idx, w, offset)."""
+def make_record(walls, lap_idx, n_layers: int, snap_steps, window_steps=(-1, -1)) -> Record:
+    """A Record for layers of size n_layers; walls = (bottom, top) functionals (idx, w, offset);
+    window_steps = (first step of the time window, first step of its second half) or (-1, -1)."""
     width = max(len(w[0]) for w in walls)
     wall_idx = np.zeros((2, width), np.int64)
     wall_w = np.zeros((2, width))
@@ -70,7 +74,8 @@ def make_record(walls, lap_idx, n_layers: int, snap_steps) -> Record:
     steps = np.asarray(snap_steps, np.int64)
     return Record(np.zeros((HEAD, 5)), np.zeros((TAIL, 5)), np.zeros(5), np.array([0, 1], np.int64), steps,
                   np.zeros((3, steps.size, n_layers)), wall_idx, wall_w,
-                  np.array([w[2] for w in walls], dtype=float), np.asarray(lap_idx, np.int64))
+                  np.array([w[2] for w in walls], dtype=float), np.asarray(lap_idx, np.int64),
+                  np.asarray(window_steps, np.int64), np.zeros((2, n_layers)), np.zeros(2, np.int64))
 
 
 @numba.njit(cache=True)
@@ -109,6 +114,10 @@ def observe(rec, k, t, u, lap, u_std, residual, tol, max_steps):
         rec.last[1 + 2 * side] = uw
         rec.last[2 + 2 * side] = lap[rec.lap_idx[side]]
     _store(k, rec.last, rec.head, rec.tail, rec.counters)
+    if 0 <= rec.window_steps[0] <= k:
+        half = 1 if k >= rec.window_steps[1] else 0
+        rec.window_sum[half] += u
+        rec.window_count[half] += 1
     for s in range(rec.snap_steps.shape[0]):
         if rec.snap_steps[s] == k:
             rec.snaps[0, s] = u
@@ -144,6 +153,21 @@ def growth_bound(scene, x2) -> float:
     scale = max(np.max(np.abs(scene.u_exact(x2))), abs(scene.u_bottom), abs(scene.u_top),
                 abs(scene.gradp) / scene.mu)
     return 1e6 * max(scale, 1e-12)
+
+
+def window_steps(p: RunParams, dt: float, max_steps: int) -> tuple[int, int]:
+    """(first step of the time window, first step of its second half), or (-1, -1) without one:
+    the window opens at t = window_start / (pi^2 nu), window_start slowest-mode time constants
+    (docs/measurements.md#the-state-of-a-measurement), and lasts to the run's end."""
+    if p.window_start <= 0 or dt <= 0:
+        return -1, -1
+    first = int(math.ceil(p.window_start * slowest_time(p) / dt - 1e-9))
+    return first, first + (max_steps - first + 1) // 2
+
+
+def slowest_time(p: RunParams) -> float:
+    """1/(pi^2 nu): the time constant of the slowest diffusion mode across the channel (width 1)."""
+    return p.rho / (math.pi ** 2 * p.mu)
 
 
 def snapshot_steps(p: RunParams, dt: float) -> np.ndarray:
@@ -194,7 +218,8 @@ def run(p: RunParams, progress=None) -> RunResult:
     constants = RunConstants(dt, p.mu, p.rho, scene.gradp, p.tol, growth_bound(scene, problem.x2), max_steps)
 
     def record():
-        return make_record(problem.walls, problem.lap_idx, problem.x2.size, snapshot_steps(p, dt))
+        return make_record(problem.walls, problem.lap_idx, problem.x2.size, snapshot_steps(p, dt),
+                           window_steps(p, dt, max_steps))
 
     integrator.make(problem.copy(), constants, record())(0, 1)  # compile or load: outside the timing
     rec = record()
@@ -204,7 +229,8 @@ def run(p: RunParams, progress=None) -> RunResult:
     reason = REASONS[code]
     if progress is not None:
         progress.close(steps, steps * dt, residual, reason)
-    result = assemble(p, scene, problem, rec, integrator, steps, reason, residual, dt, dt_bound, bounds, wall_time)
+    result = assemble(p, scene, kernel, problem, rec, integrator, steps, reason, residual, dt, dt_bound, bounds,
+                      wall_time)
     result.build_time_s = build_time
     result.notes = notes + result.notes
     return result
@@ -230,9 +256,23 @@ def step_budget(p: RunParams, dt: float, dt_bound: str, first_step_only: bool) -
     return int(math.ceil(n - 1e-9)), []
 
 
-def assemble(p, scene, problem, rec, integrator, steps, reason, residual, dt, dt_bound, bounds, wall_time):
+def state_of(reason: str, integrator, windowed: bool) -> str:
+    """The state a run's slips and errors describe (docs/measurements.md#the-state-of-a-measurement):
+    steady (a direct solve of the stationary state), window (a time mean over the run's window),
+    stop_rule (the paper's eq. (18) fired), t_max, first_step (eq. (13)'s single step) or diverged."""
+    if reason in ("diverged", "first_step_only"):
+        return "first_step" if reason == "first_step_only" else reason
+    if not integrator.steps_in_time:
+        return "steady"
+    if windowed:
+        return "window"
+    return "stop_rule" if reason == "converged" else "t_max"
+
+
+def assemble(p, scene, kernel, problem, rec, integrator, steps, reason, residual, dt, dt_bound, bounds, wall_time):
     """The RunResult of a finished run: snapshots (step 0, the requested ones reached, the final
-    state), the wall series, the slips of the final layers (`sphcore.slip`) and the costs."""
+    state), the wall series, the slips by every estimator of `sphcore.slip` (of the final layers,
+    or of their mean over the time window), the state they describe, and the costs."""
     u, lap, u_std = problem.layers()
     t_final = integrator.final_time(steps, dt, p)
     taken = rec.snap_steps <= steps
@@ -246,18 +286,31 @@ def assemble(p, scene, problem, rec, integrator, steps, reason, residual, dt, dt
     walls = [slip.apply(functional, u) for functional in problem.walls]
     final_row = [t_final, walls[0], lap[problem.lap_idx[0]], walls[1], lap[problem.lap_idx[1]]]
     wall_series = series(rec, steps, final_row)
-    naive = None
-    if problem.layered:
-        naive = 0.5 * sum(slip.slips(u, problem.x2, scene.u_exact(problem.x2), scene.u_bottom, scene.u_top,
-                                     deviation=False))
-    spread = {}
-    if p.jitter > 0:  # off the lattice the slip fluctuates: its mean and std over the last half of the run
+    column = slip.Column(problem.x2, scene.u_exact(problem.x2), p.h, scene.u_bottom, scene.u_top,
+                         not problem.layered, kernel)
+    counts = rec.window_count
+    windowed = reason != "diverged" and counts.sum() > 0
+    window = {}
+    u_mean = None
+    if windowed:  # every estimator is affine in u: the mean profile's slips are the slips' time means
+        u_mean = rec.window_sum.sum(axis=0) / counts.sum()
+        t_open = rec.window_steps[0] * dt
         slip_t = 0.5 * (wall_series[:, 1] - scene.u_bottom + wall_series[:, 3] - scene.u_top)
-        late = slip_t[wall_series[:, 0] >= 0.5 * t_final]
-        spread = {"slip_mean": float(np.mean(late)), "slip_std": float(np.std(late))}
+        window = {"slip_std": float(np.std(slip_t[wall_series[:, 0] >= t_open]))}
+        if counts.min() > 0:
+            halves = [slip.ESTIMATORS[slip.HEADLINE].estimate(column, rec.window_sum[k] / counts[k]) for k in (0, 1)]
+            if None not in halves:
+                window["slip_drift"] = halves[1] - halves[0]
+    state = state_of(reason, integrator, windowed)
+    slips = slip.estimates(column, u if u_mean is None else u_mean)
+    if windowed:
+        walls = [slip.apply(functional, u_mean) for functional in problem.walls]
     extra = {f"dt_{name}": value for name, value in bounds.items()}
     extra.update(problem.attrs())
     extra["snapshot_times_missed"] = missed  # requested times after the run stopped: no profile for them
+    extra["state"] = state
+    if windowed:
+        extra.update(window_start_s=t_open, window_end_s=steps * dt, window_steps=int(counts.sum()))
     notes = []
     if missed and dt <= 0:
         notes.append(f"snapshot times {', '.join(f'{t:g}' for t in missed)} s not kept: the {integrator.name} "
@@ -265,14 +318,17 @@ def assemble(p, scene, problem, rec, integrator, steps, reason, residual, dt, dt
     elif missed:
         notes.append(f"snapshot times {', '.join(f'{t:g}' for t in missed)} s not reached: the run stopped "
                      f"({reason}) at t = {t_final:.4g} s")
-    return RunResult(**spread, **problem.scalars(),
+    if p.window_start > 0 and not windowed and reason != "diverged":
+        notes.append(f"no time window: the run stopped ({reason}) at t = {t_final:.4g} s, before the window "
+                     f"opened at t = {p.window_start * slowest_time(p):.4g} s")
+    return RunResult(**window, **problem.scalars(),
         params=p, x2=problem.x2, t=t_snap, u=stack[0], lap=stack[1],
         u_std=stack[2] if u_std is not None else None, u_exact=scene.u_exact(problem.x2),
         t_wall=wall_series[:, 0], u_wall=wall_series[:, 1], lap_wall=wall_series[:, 2],
         u_wall_top=wall_series[:, 3], lap_wall_top=wall_series[:, 4],
-        slip_bottom=walls[0] - scene.u_bottom, slip_top=walls[1] - scene.u_top, slip_naive=naive,
-        residual=residual, steps=steps, dt=dt, dt_bound=dt_bound, stop_reason=reason, wall_time_s=wall_time,
-        gradp=scene.gradp, pairs=problem.pairs, extra_attrs=extra, notes=notes,
+        slip_bottom=walls[0] - scene.u_bottom, slip_top=walls[1] - scene.u_top, slips=slips, state=state,
+        u_mean=u_mean, residual=residual, steps=steps, dt=dt, dt_bound=dt_bound, stop_reason=reason,
+        wall_time_s=wall_time, gradp=scene.gradp, pairs=problem.pairs, extra_attrs=extra, notes=notes,
         peak_memory_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
 
 

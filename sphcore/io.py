@@ -35,7 +35,7 @@ import tempfile
 
 import numpy as np
 
-from . import __version__
+from . import __version__, slip
 from .params import ParameterError, RunParams
 
 #: (units, long_name) of every variable and coordinate of a run file.
@@ -56,10 +56,13 @@ VARIABLES = {
                     "u - u* of the two nearest layers extrapolated to the wall)"),
     "slip_bottom": ("m/s", "slip velocity at the bottom wall at stop"),
     "slip_top": ("m/s", "slip velocity at the top wall at stop, relative to the wall"),
-    "slip_naive": ("m/s", "u itself linearly extrapolated to the wall from the two nearest layers, minus the "
-                          "wall velocity, mean of both walls (biased by 0.75 A dx^2 on Poiseuille flow)"),
-    "slip_mean": ("m/s", "mean of the slip time series (both walls) over the last half of the run"),
-    "slip_std": ("m/s", "standard deviation of the slip time series over the last half of the run"),
+    **{f"slip_{e.name}": ("m/s", f"slip estimator {e.name}: {e.long_name}, mean of both walls, in the run's state")
+       for e in slip.ESTIMATORS.values()},
+    "u_mean": ("m/s", "mean of the layer velocity u over the run's time window"),
+    "slip_std": ("m/s", "standard deviation over the time window of the slip time series (both walls, the linear "
+                        "estimator of u_wall)"),
+    "slip_drift": ("m/s", f"the {slip.HEADLINE} slip of the second half of the time window minus that of its first "
+                          "half"),
     "v_rms_rel": ("1", "root mean square of the wall-normal velocity v over the fluid at stop, over the velocity "
                        "scale -gradP/(8 mu) + max |U_B| (wcsph)"),
     "rho_dev_max": ("1", "max |rho - rho0|/rho0 over the fluid at stop (wcsph)"),
@@ -82,8 +85,11 @@ VARIABLES = {
 
 #: the scalar coordinates that identify a run; :func:`open_runs` stacks on them.
 RUN_KEY = ("scene", "scheme", "extension", "h", "hdx")
-#: the scalar variables of every run (slip_naive: particle schemes only; v_rms_rel, rho_dev_max: wcsph)
-SCALARS = ("slip", "slip_bottom", "slip_top", "slip_naive", "slip_mean", "slip_std", "v_rms_rel", "rho_dev_max",
+#: the slip estimators' variables, slip_<name> (`sphcore.slip.ESTIMATORS`; one is absent where it is
+#: undefined, e.g. bulk without four layers 2h from both walls)
+SLIP_ESTIMATORS = tuple(f"slip_{name}" for name in slip.ESTIMATORS)
+#: the scalar variables of every run (slip_std, slip_drift: time-window runs; v_rms_rel, rho_dev_max: wcsph)
+SCALARS = ("slip", "slip_bottom", "slip_top", *SLIP_ESTIMATORS, "slip_std", "slip_drift", "v_rms_rel", "rho_dev_max",
            "err_max", "err_l2", "residual", "steps", "dt", "wall_time_s", "build_time_s", "pairs", "peak_memory_mb")
 PROFILES = ("u", "lap", "u_std")
 SERIES = ("u_wall", "lap_wall", "u_wall_top", "lap_wall_top")
@@ -94,7 +100,7 @@ REQUIRED = ("x2", "t", "t_wall", "u", "lap", "u_exact", "u_wall", "lap_wall", "s
             "wall_time_s", "pairs") + RUN_KEY
 
 #: the dimensions of every variable of the contract (the rest are scalars)
-DIMS = {"x2": ("x2",), "t": ("t",), "t_wall": ("t_wall",), "u_exact": ("x2",),
+DIMS = {"x2": ("x2",), "t": ("t",), "t_wall": ("t_wall",), "u_exact": ("x2",), "u_mean": ("x2",),
         **{name: ("t", "x2") for name in PROFILES}, **{name: ("t_wall",) for name in SERIES}}
 TEXT = ("scene", "scheme", "extension")  # the string scalars; every other variable is a number
 
@@ -120,7 +126,7 @@ def contract_problem(path, variables: dict) -> None:
 
 #: attrs that :func:`open_runs` turns into coordinates along ``run``.
 RUN_ATTRS = tuple(f.name for f in dataclasses.fields(RunParams) if f.name not in RUN_KEY) + (
-    "hdx_requested", "dx", "stop_reason", "dt_bound", "git_commit", "git_dirty", "created")
+    "hdx_requested", "dx", "stop_reason", "state", "dt_bound", "git_commit", "git_dirty", "created")
 
 
 class RunFileError(ValueError):
@@ -207,10 +213,12 @@ def contents(result, command: str | None = None) -> tuple[dict, dict]:
                  "u": (("t", "x2"), result.u), "lap": (("t", "x2"), result.lap), "u_exact": (("x2",), result.u_exact)}
     if result.u_std is not None:
         variables["u_std"] = (("t", "x2"), result.u_std)
+    if result.u_mean is not None:
+        variables["u_mean"] = (("x2",), result.u_mean)
     for name in SERIES:
         variables[name] = (("t_wall",), getattr(result, name))
     for name in SCALARS:
-        value = getattr(result, name)
+        value = result.slips.get(name[5:]) if name in SLIP_ESTIMATORS else getattr(result, name)
         if value is not None:
             variables[name] = ((), np.int64(value) if name in ("steps", "pairs") else float(value))
     for name, (dims, value) in variables.items():
@@ -450,7 +458,7 @@ def _scan(path: pathlib.Path, profiles: bool = False) -> dict:
             nc.set_auto_mask(False)
             values = {n: _item(nc.variables[n][...]) for n in (*RUN_KEY, *SCALARS) if n in names}
             arrays = {n: np.asarray(nc.variables[n][...]) for n in
-                      ("x2", "t", "t_wall", "u_exact", *PROFILES, *SERIES) if n in names} if profiles else {}
+                      ("x2", "t", "t_wall", "u_exact", "u_mean", *PROFILES, *SERIES) if n in names} if profiles else {}
             return {"values": values, "attrs": {n: nc.getncattr(n) for n in nc.ncattrs()}, "arrays": arrays,
                     "sizes": {d: len(nc.dimensions[d]) for d in ("x2", "t", "t_wall")}}
     except RunFileError:

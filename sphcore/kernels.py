@@ -112,6 +112,31 @@ class Gaussian:
         """1D marginal of F (what the 1D schemes use): f1 = 2 w1 for the Gaussian."""
         return 2.0 * self.w1(y)
 
+    def f1_kernel(self, y):
+        r"""1D marginal of F(q) (q^2 - d/2): the weight of the kernel's-second-derivative Laplacian
+        <Lap u>_a = sum_b V_b (u_b - u_a) Lap W_ab in the units of f1, since
+        Lap W = h^{-d-2} F(q) (2 q^2 - d) = (2/h^2) h^{-d} F(q) (q^2 - d/2), where Morris's eq. (3)
+        has (2/h^2) h^{-d} F(q) (docs/kernel.md). With a = sqrt(R^2 - y^2) the reach of the
+        tangential coordinates:
+
+        .. math::  d = 1: F(y)(y^2 - 1/2);\quad
+                   d = 2: 2\sigma e^{-y^2}[(y^2 - 1/2)\sqrt\pi\,\mathrm{erf}(a) - a e^{-a^2}];\quad
+                   d = 3: 2\sigma\pi e^{-y^2}[(y^2 - 1/2)(1 - e^{-a^2}) - a^2 e^{-a^2}].
+        """
+        y = np.abs(np.asarray(y, dtype=float))
+        a2 = np.maximum(self.support ** 2 - y * y, 0.0)
+        a = np.sqrt(a2)
+        if self.dim == 1:
+            val = 2.0 * self.sigma * np.exp(-y * y) * (y * y - 0.5)
+        elif self.dim == 2:
+            from scipy import special
+
+            val = 2.0 * self.sigma * np.exp(-y * y) * ((y * y - 0.5) * math.sqrt(math.pi) * special.erf(a)
+                                                       - a * np.exp(-a2))
+        else:
+            val = 2.0 * self.sigma * math.pi * np.exp(-y * y) * ((y * y - 0.5) * -np.expm1(-a2) - a2 * np.exp(-a2))
+        return np.where(y < self.support * EDGE, val, 0.0)
+
 
 REGISTRY = {"gaussian": Gaussian}
 

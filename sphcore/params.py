@@ -19,7 +19,9 @@ MIN_CELLS = 8  # 1/dx must be at least this many particle layers / intervals
 MAX_CELLS = 10 ** 12  # beyond any memory: refused before the estimate (`estimate`) is even made
 MAX_STEPS = 10 ** 15  # more time steps than any run could take (and than int64 step counters hold safely)
 #: the RunParams fields that only some models honour (Model.options); elsewhere they keep their default
-MODEL_OPTIONS = ("jitter", "seed", "regulariser", "gap", "c_sound_factor", "background_pressure", "density", "cfl")
+MODEL_OPTIONS = ("jitter", "seed", "regulariser", "gap", "c_sound_factor", "background_pressure", "density", "cfl",
+                 "wall_offset", "wall_volume", "laplacian")
+LAPLACIANS = ("morris", "kernel")  # the viscous operator: Morris's eq. (3), or the kernel's second derivative
 
 
 class ParameterError(ValueError):
@@ -128,6 +130,10 @@ class RunParams:
     background_pressure: float = 0.0  # wcsph: p = c0^2 (rho - rho0) + background_pressure
     density: str = "continuity"  # wcsph: continuity (drho/dt) or summation (rho = sum m W)
     cfl: float = 0.25  # wcsph: dt <= cfl h/(c0 + max |u|)
+    window_start: float = 0.0  # > 0: slips and errors are time means from t = window_start/(pi^2 nu) to the end
+    wall_offset: float = 0.0  # wall rows at depth (k + 1/2 + wall_offset) dx below the wall line (fixed wall points)
+    wall_volume: float = 1.0  # the volume (mass) of a wall point over a fluid particle's
+    laplacian: str = "morris"  # the viscous operator: morris (eq. 3) or kernel (sum V (u_b - u_a) Lap W)
 
     def __post_init__(self):
         from . import extensions, integrators, kernels, schemes  # late: registries
@@ -136,11 +142,12 @@ class RunParams:
             if not cond:
                 raise ParameterError(msg)
 
-        for name in ("scheme", "extension", "scene", "kernel", "model", "integrator", "stability_estimate", "density"):
+        for name in ("scheme", "extension", "scene", "kernel", "model", "integrator", "stability_estimate", "density",
+                     "laplacian"):
             _name(getattr(self, name), name)
         for name in ("h", "hdx", "gradp", "mu", "rho", "u_top", "u_plug", "tol", "t_max", "c_visc",
                      "c_force", "dt_factor", "support", "L1", "jitter", "regulariser", "gap", "c_sound_factor",
-                     "background_pressure", "cfl"):
+                     "background_pressure", "cfl", "window_start", "wall_offset", "wall_volume"):
             object.__setattr__(self, name, parse_number(getattr(self, name), name))
         for name, minimum, none in (("threads", 1, False), ("wall_layers", 1, True), ("kernel_dim", 1, False),
                                     ("seed", 0, False)):
@@ -206,6 +213,23 @@ class RunParams:
               f"background_pressure: must be >= 0, got {self.background_pressure:g}")
         check(self.density in DENSITY, f"density: unknown {self.density!r} (choose from {', '.join(DENSITY)})")
         check(self.cfl > 0.0, f"cfl: must be > 0, got {self.cfl:g}")
+        check(self.window_start >= 0.0,
+              f"window_start: must be >= 0 (in slowest-mode time constants 1/(pi^2 nu)), got {self.window_start:g}")
+        check(self.window_start == 0.0 or integrators.get(self.integrator).steps_in_time,
+              f"window_start: the {self.integrator} solve has no time to average over")
+        check(self.window_start == 0.0 or not scheme.first_step_only(ext),
+              f"window_start: {self.scheme} {self.extension} takes its first step only (eq. 13)")
+        window_open = self.window_start * self.rho / (math.pi ** 2 * self.mu)
+        check(window_open < self.t_max, f"window_start: {self.window_start:g} opens the window at "
+              f"t = {window_open:.4g} s, not before t_max = {self.t_max:.4g} s")
+        check(-0.5 <= self.wall_offset <= 4.0, f"wall_offset: must lie in [-0.5, 4] (a fraction of dx; -0.5 puts the "
+              f"first wall row on the wall line), got {self.wall_offset:g}")
+        check(self.wall_volume > 0.0, f"wall_volume: must be > 0 (a ratio to the fluid particle's), "
+              f"got {self.wall_volume:g}")
+        check(self.laplacian in LAPLACIANS,
+              f"laplacian: unknown {self.laplacian!r} (choose from {', '.join(LAPLACIANS)})")
+        refused = scheme.model(self.model).refuse(self, ext) if scheme.model(self.model).refuse else None
+        check(refused is None, refused)
         model = scheme.model(self.model)
         if "c_sound_factor" in model.options:
             from .schemes.wcsph import velocity_scale

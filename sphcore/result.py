@@ -35,9 +35,13 @@ class RunResult:
     wall_time_s: float
     gradp: float  # the scene's gradient actually used (couette: 0)
     u_std: np.ndarray | None = None
-    slip_naive: float | None = None  # particle schemes: u itself extrapolated (`sphcore.slip`), mean of both walls
-    slip_mean: float | None = None  # off the lattice: the slip's mean over the last half of the run
-    slip_std: float | None = None  # ... and its standard deviation
+    #: the slip by every estimator of `sphcore.slip` that is defined on the run's column ({name:
+    #: value}, mean of both walls), in the run's `state`
+    slips: dict = dataclasses.field(default_factory=dict)
+    state: str = "t_max"  # what the slips and errors describe (`driver.state_of`)
+    u_mean: np.ndarray | None = None  # window runs: the layer velocities' mean over the time window
+    slip_std: float | None = None  # window runs: std of the wall series' slip over the window
+    slip_drift: float | None = None  # window runs: the headline slip of the window's second half minus its first
     v_rms_rel: float | None = None  # wcsph: rms of v over the fluid at stop / the velocity scale
     rho_dev_max: float | None = None  # wcsph: max |rho - rho0|/rho0 over the fluid at stop
     pairs: int = 0
@@ -57,8 +61,17 @@ class RunResult:
         return 0.5 * (self.slip_bottom + self.slip_top)
 
     @property
+    def slip_naive(self) -> float | None:
+        return self.slips.get("naive")
+
+    @property
+    def profile(self) -> np.ndarray:
+        """The layer velocities of the run's state: the window mean, or the final state."""
+        return self.u[-1] if self.u_mean is None else self.u_mean
+
+    @property
     def err(self) -> np.ndarray:
-        return self.u[-1] - self.u_exact
+        return self.profile - self.u_exact
 
     @property
     def err_max(self) -> float:

@@ -37,10 +37,12 @@ def to_markdown(table: pd.DataFrame, columns=None, formats: dict | None = None) 
 
 
 def write_table(table: pd.DataFrame, csv_path, md_path, title: str, note: str = "",
-                md_columns=None, md_formats: dict | None = None, prov: dict | None = None) -> None:
+                md_columns=None, md_formats: dict | None = None, prov: dict | None = None,
+                md_table: pd.DataFrame | None = None, lead: str = "") -> None:
     """Write `table` as CSV (first line ``# made by sphcore <version> git <commit>``;
     read back with ``pd.read_csv(path, comment="#")``) and as Markdown (the same
-    stamp in an HTML comment, then `title`, the table and `note`)."""
+    stamp in an HTML comment, then `title`, `lead`, the table and `note`); `md_table`: what the
+    Markdown shows instead of `table` (a summary of a long CSV)."""
     line = stamp(prov)
     csv_path, md_path = pathlib.Path(csv_path), pathlib.Path(md_path)
     csv_path.parent.mkdir(parents=True, exist_ok=True)
@@ -48,7 +50,8 @@ def write_table(table: pd.DataFrame, csv_path, md_path, title: str, note: str = 
     with open(csv_path, "w", newline="") as f:
         f.write(f"# {line}\n")
         table.to_csv(f, index=False, float_format="%.10g")
-    body = [f"<!-- {line} -->", f"**{title}**", "", to_markdown(table, md_columns, md_formats), ""]
+    body = [f"<!-- {line} -->", f"**{title}**", ""] + ([lead, ""] if lead else [])
+    body += [to_markdown(table if md_table is None else md_table, md_columns, md_formats), ""]
     if note:
         body += [note, ""]
     md_path.write_text("\n".join(body))

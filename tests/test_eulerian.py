@@ -77,3 +77,80 @@ def test_couette_u0m_wall_laplacian_is_2_m1_over_h_at_the_moving_wall():
     assert r.lap_wall[0] / r.params.mu == pytest.approx(slope * theory.boundary_laplacian("U0M", 1, h, M), rel=1e-9)
     assert r.lap_wall_top[0] / r.params.mu == pytest.approx(-slope * theory.boundary_laplacian("U0M", 1, h, M),
                                                              rel=1e-9)
+
+
+# -- the wall's position, its points' volume, the viscous operator -------------------------------
+
+def _operator(**fields):
+    p = RunParams(scheme="eulerian", h=1 / 20, **fields)
+    return eulerian.build(p, kernels.make(), extensions.get(p.extension), scenes.from_params(p))
+
+
+@pytest.mark.parametrize("ext", ["U0M", "TAK", "ADAMI"])
+def test_the_wall_offset_moves_the_fixed_wall_and_leaves_the_asm_ghosts(ext):
+    """wall_offset = delta puts the fixed wall layers at depths (k + 1/2 + delta) dx: the first
+    layer's wall coefficient at t = 0 is the sum over those depths (gradP = -3, mu = 1.3); 0 is the
+    default bitwise; ASM's ghosts are the fluid's mirror images and do not move."""
+    base = dict(extension=ext, hdx=4, gradp=-3.0, mu=1.3)
+    default = _operator(**base)
+    assert np.array_equal(_operator(**base, wall_offset=0.0).band, default.band)
+    for delta in (-0.5, 0.3):
+        shifted = _operator(**base, wall_offset=delta)
+        assert not np.array_equal(shifted.band, default.band)
+    for delta in (-0.5, 0.3, 2.0):
+        asm = _operator(**{**base, "extension": "ASM"}, wall_offset=delta)
+        assert np.array_equal(asm.band, _operator(**{**base, "extension": "ASM"}).band)
+    if ext == "U0M":  # the wall's part of row 0: -sum_k w(x_0 + depth_k) on the diagonal, U_B = 0
+        k, h, dx = np.arange(12), 1 / 20, 1 / 80  # ceil(3 h/dx) = 12 layers
+        for delta in (-0.5, 0.3):
+            x0 = dx / 2
+            w = 2 / h ** 2 * dx * kernels.make().f1((x0 + (k + 0.5 + delta) * dx) / h) / h
+            diag = _operator(**base, wall_offset=delta).band[0, (default.band.shape[1] - 1) // 2]
+            assert diag - default.band[0, (default.band.shape[1] - 1) // 2] == pytest.approx(
+                -(w.sum() - (2 / h ** 2 * dx * kernels.make().f1((x0 + (k + 0.5) * dx) / h) / h).sum()), rel=1e-12)
+
+
+def test_moving_the_dummy_wall_away_raises_the_u0m_slip():
+    slips = [sphcore.run(RunParams(scheme="eulerian", extension="U0M", h=1 / 20, hdx=2, integrator="steady",
+                                   wall_offset=d)).slips["linear"] for d in (-0.5, -0.25, 0.0, 0.25, 0.5)]
+    assert np.all(np.diff(slips) > 0)
+
+
+@pytest.mark.parametrize("ext", ["U0M", "TAK", "TAKC"])
+def test_the_wall_volume_scales_the_wall_part_of_the_laplacian(ext):
+    """The wall points' part of <Lap u> is linear in their volume: with r the volume ratio, the
+    operator is A_fluid + r A_wall (and so is c), to rounding; ASM's ghosts keep the fluid's volume."""
+    ops = {r: _operator(extension=ext, hdx=6, wall_volume=r) for r in (0.5, 1.0, 2.0)}
+    for name in ("band", "c"):
+        a, b, c = (getattr(ops[r], name) for r in (0.5, 1.0, 2.0))
+        np.testing.assert_allclose(c - b, 2 * (b - a), atol=1e-9 * np.max(np.abs(b)))
+    assert np.array_equal(_operator(extension="ASM", hdx=6, wall_volume=3.0).band, _operator(extension="ASM", hdx=6).band)
+
+
+def test_the_kernel_laplacian_in_the_interior_is_its_own_second_moment():
+    """laplacian = kernel: sum_b V (u_b - u_a) Lap W. In the interior <Lap x^2> = int y^2 f1_kernel, which
+    the truncation leaves 1.1 % below 2 (Morris's eq. (3): 0.11 %), to the 1.3e-4 by which the column's
+    sum at h/dx = 20 misses the integral (the marginal's slope is singular at the support's edge); a
+    constant and a line give 0."""
+    from scipy import integrate
+
+    k = kernels.make()
+    op = _operator(extension="U0M", hdx=20, laplacian="kernel")
+    mid = len(op.x2) // 2
+    second = integrate.quad(lambda y: y * y * float(k.f1_kernel(y)), -3, 3, epsabs=1e-14)[0]
+    lap = op.apply(op.x2 ** 2)[mid]
+    assert lap == pytest.approx(2 * second, rel=3e-4) and 0.985 < second < 0.995  # Lap x^2 = 2 exactly
+    assert op.apply(np.ones_like(op.x2))[mid] == pytest.approx(0.0, abs=1e-9)
+    assert op.apply(op.x2)[mid] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_kernel_laplacian_has_no_stable_stationary_state_on_a_fine_column():
+    """The kernel's second derivative changes sign at q = 1, so next to the wall its weights no longer
+    hold the fluid to the wall: the slowest mode, -pi^2 in Morris's operator (-9.0 with U0M at
+    h/dx = 2), is -0.26 at h/dx = 2 and turns unstable (a positive eigenvalue) at h/dx = 20."""
+    def slowest(hdx, lap):
+        return np.max(np.linalg.eigvals(_operator(extension="U0M", hdx=hdx, laplacian=lap).to_sparse().toarray()).real)
+
+    assert slowest(2, "morris") < -8.0 and slowest(20, "morris") < -8.0
+    assert -1.0 < slowest(2, "kernel") < 0.0
+    assert slowest(20, "kernel") > 1.0

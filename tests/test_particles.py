@@ -247,18 +247,19 @@ def test_jitter_is_refused_where_it_has_no_meaning():
 
 def test_jittered_slip_fluctuates_stays_bounded_and_converges_with_h():
     """Off the lattice (jitter 0.1 dx, gradp -3, mu 1.7, rho 1.3) the slip is a time series; its mean
-    over the last half of the run, averaged over three seeds, falls like h^2 for ASM (eq. 32): measured
-    order 2.02 over h = 1/10 ... 1/30 (1.9 - 2.1 over 1/10 ... 1/20, tested here)."""
+    over a window from 2 slowest-mode times (0.155 s) to 0.3 s, averaged over three seeds, falls like
+    h^2 for ASM (eq. 32): order 1.9 - 2.1 over 1/10 ... 1/20."""
     hs = [1 / 10, 1 / 15, 1 / 20]
     means = []
     for h in hs:
         runs = [sphcore.run(RunParams(scheme="lagrangian", extension="ASM", h=h, hdx=2, L1=0.2, jitter=0.1, seed=s,
-                                      gradp=-3.0, mu=1.7, rho=1.3, t_max=0.3, tol=1e-12)) for s in range(3)]
+                                      gradp=-3.0, mu=1.7, rho=1.3, t_max=0.3, tol=1e-12, window_start=2.0))
+                for s in range(3)]
         for r in runs:
-            assert r.stop_reason == "t_max" and np.all(np.isfinite(r.u))
+            assert r.stop_reason == "t_max" and r.state == "window" and np.all(np.isfinite(r.u))
             assert np.max(np.abs(r.u - r.u_exact)) < 0.05 * np.max(r.u_exact)
-            assert 0 < r.slip_std < 0.2 * abs(r.slip_mean) and np.max(r.u_std) > 1e-4  # it fluctuates
-        means.append(np.mean([r.slip_mean for r in runs]))
+            assert 0 < r.slip_std < 0.2 * abs(r.slip) and np.max(r.u_std) > 1e-4  # it fluctuates
+        means.append(np.mean([r.slip for r in runs]))
     order = np.polyfit(np.log(hs), np.log(means), 1)[0]
     assert 1.8 < order < 2.2, order
 

@@ -127,6 +127,6 @@ def test_speed_vs_error_averages_the_seeds_of_a_run_off_the_lattice(tmp_path):
         runs.append(io.read(io.write(sphcore.run(p), tmp_path / f"s{seed}.nc")))
     table = speed.speed_vs_error_table(runs)
     assert len(table) == 1 and table.seeds.iloc[0] == 3 and table.jitter.iloc[0] == 0.2
-    assert table.slip_err.iloc[0] == pytest.approx(np.mean([abs(float(r["slip_mean"])) for r in runs]))
-    assert table.slip_err_std.iloc[0] == pytest.approx(np.std([abs(float(r["slip_mean"])) for r in runs], ddof=1))
+    assert table.slip_err.iloc[0] == pytest.approx(np.mean([abs(float(r["slip"])) for r in runs]))
+    assert table.slip_err_std.iloc[0] == pytest.approx(np.std([abs(float(r["slip"])) for r in runs], ddof=1))
     assert table.slip_err_std.iloc[0] > 0

@@ -22,8 +22,9 @@ EXTENSIONS = ["U0M", "ASM", "TAK", "TAKR", "TAKC", "ADAMI"]
 # this file under different names.
 
 @numba.njit
-def direct_lattice_sum(delta, dy, kc, M):
-    """(E(delta, dy), number of lattice terms inside the cutoff), |m| <= M."""
+def direct_lattice_sum(delta, dy, kc, M, kernel_form=False, absolute=False):
+    """(E(delta, dy), number of lattice terms inside the cutoff), |m| <= M; kernel_form: the terms
+    times (q^2 - 1), q^2 = r^2/h^2 (absolute: their absolute values)."""
     dx = kc[DX]
     d = delta - dx * math.floor(delta / dx + 0.5)
     acc = 0.0
@@ -32,7 +33,10 @@ def direct_lattice_sum(delta, dy, kc, M):
         d1 = d + m * dx
         r2 = d1 * d1 + dy * dy
         if r2 < kc[CUT2]:
-            acc += math.exp(-r2 * kc[INV_H2])
+            term = math.exp(-r2 * kc[INV_H2])
+            if kernel_form:
+                term *= r2 * kc[INV_H2] - 1.0
+            acc += abs(term) if absolute else term
             n += 1
     return acc, n
 
@@ -123,13 +127,14 @@ def direct_run(p: RunParams, dt: float, max_steps: int):
     return u, int(k), int(terms), time.perf_counter() - t0
 
 
-def sum_tables(hdx: float, seed: int = 0, n: int = 20000):
+def sum_tables(hdx: float, seed: int = 0, n: int = 20000, kernel_form: bool = False):
     """Factored against direct E on random (delta, dy) at h = 1, dx = 1/hdx: (max relative
     difference, whether every pair has the same number of terms). dy is random in [0, cutoff]
-    for half the pairs and a lattice distance k dx or (k + 1/2) dx for the other half."""
+    for half the pairs and a lattice distance k dx or (k + 1/2) dx for the other half.
+    kernel_form: the sums of e (q^2 - 1) (the kernel's second derivative) against the direct ones."""
     dx = 1.0 / hdx
     cutoff = 3.0 * kernels.EDGE
-    kc = np.array([dx, cutoff ** 2, 1.0, 0.0, 0.0])
+    kc = np.array([dx, cutoff ** 2, 1.0, 0.0, 0.0, 1.0, float(kernel_form)])
     M = int(math.ceil(cutoff / dx)) + 1
     cm = np.exp(-(np.arange(M + 1) * dx) ** 2)
     rng = np.random.default_rng(seed)
@@ -140,20 +145,83 @@ def sum_tables(hdx: float, seed: int = 0, n: int = 20000):
     worst, same = 0.0, True
     for de, y in zip(delta, dy):
         e, c = lr.lattice_sum(de, y * y, math.exp(-y * y), kc, cm)
-        e0, c0 = direct_lattice_sum(de, y, kc, M)
+        e0, c0 = direct_lattice_sum(de, y, kc, M, kernel_form)
         same &= c == c0
-        if e0 > 0.0:
-            worst = max(worst, abs(e / e0 - 1.0))
+        if e0 != 0.0:  # relative to the sum of |terms| (the kernel form's terms change sign)
+            scale = direct_lattice_sum(de, y, kc, M, kernel_form, True)[0]
+            worst = max(worst, abs(e - e0) / scale)
         else:
             same &= e == 0.0
     return worst, same
 
 
+@pytest.mark.parametrize("kernel_form", [False, True])
 @pytest.mark.parametrize("hdx", [1.5, 2, 4, 8, 20])
-def test_factored_sums_equal_the_direct_sums(hdx):
-    worst, same = sum_tables(hdx)
+def test_factored_sums_equal_the_direct_sums(hdx, kernel_form):
+    worst, same = sum_tables(hdx, kernel_form=kernel_form)
     assert same
     assert worst < 1e-13
+
+
+@pytest.mark.parametrize("kernel_form", [False, True])
+@pytest.mark.parametrize("hdx", [1.5, 2, 8])
+def test_the_mean_lattice_sum_is_the_average_over_offsets(hdx, kernel_form):
+    """mean_lattice_sums (closed form) = the lattice sum averaged over delta in [0, dx) (midpoint rule,
+    20000 offsets), at h = 1 for rows dy apart inside the cutoff; the terms that cross the cutoff
+    jump by ~e^-9 (times q^2 - 1 = 8 in the kernel form), which the midpoint rule resolves to
+    ~e^-9/20000 = 6e-9 (5e-8)."""
+    dx = 1.0 / hdx
+    cutoff = 3.0 * kernels.EDGE
+    kc = np.array([dx, cutoff ** 2, 1.0, 0.0, 0.0, 1.0, float(kernel_form)])
+    cm = np.exp(-(np.arange(int(math.ceil(cutoff / dx)) + 2) * dx) ** 2)
+    dy = np.array([0.0, 0.3, 1.1, 2.0, 2.9])
+    offsets = (np.arange(20000) + 0.5) / 20000 * dx
+    average = [np.mean([lr.lattice_sum(d, y * y, math.exp(-y * y), kc, cm)[0] for d in offsets]) for y in dy]
+    closed = lr.mean_lattice_sums(dy * dy, np.exp(-dy * dy), kc)
+    np.testing.assert_allclose(closed, average, rtol=1e-7, atol=2e-8 * (8 if kernel_form else 1))
+
+
+# -- the stationary state of the rows (`integrator = steady`) ---------------------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ext, physics", [("ASM", {}), ("U0M", {"gradp": -3.0, "mu": 1.3}),
+                                          ("TAK", {"gradp": -3.0, "mu": 1.3})])
+def test_the_steady_rows_are_the_mean_of_a_long_run(ext, physics):
+    """The rows never stop moving: with the kernel cut at 3h, lattice terms cross the cutoff as the
+    rows slide, and the slip fluctuates by ~1e-5 m/s (tol 1e-10 is never met). The steady solve
+    (lattice sums averaged over the offsets of the rows that slide past each other) is the time
+    mean of a 20 s run (window from 50 slowest-mode times on) to 1e-6, in u and in every slip."""
+    p = RunParams(scheme="lagrangian", model="rows", extension=ext, h=1 / 10, hdx=2, **physics)
+    long = sphcore.run(p.replace(tol=1e-10, t_max=20.0, window_start=50.0))
+    steady = sphcore.run(p.replace(integrator="steady"))
+    assert long.stop_reason == "t_max" and long.state == "window" and steady.state == "steady"
+    assert 1e-7 < long.slip_std < 1e-4  # it does fluctuate
+    assert np.max(np.abs(long.u_mean - steady.u[-1])) < 1e-6
+    for name, value in steady.slips.items():
+        assert long.slips[name] == pytest.approx(value, abs=1e-6), name
+
+
+@pytest.mark.parametrize("ext", ["U0M", "TAK", "TAKC", "ADAMI"])
+@pytest.mark.parametrize("physics", [{}, {"gradp": -3.0, "mu": 1.7, "wall_offset": 0.3, "wall_volume": 1.6}])
+def test_the_steady_rows_without_ghosts_are_the_eulerian_column(ext, physics):
+    """Averaged over their offsets, the lattice sums are the eulerian column's marginal: without
+    ASM's ghosts (each moves with its own row) the steady rows equal the eulerian column at h/dx = 2
+    to 1e-9 of u (only the few mirror-image rows near the centre keep their lattice sums)."""
+    p = RunParams(scheme="lagrangian", model="rows", integrator="steady", extension=ext, h=1 / 20, hdx=2, **physics)
+    rows = sphcore.run(p)
+    column = sphcore.run(p.replace(scheme="eulerian", integrator="steady"))
+    assert np.max(np.abs(rows.u[-1] - column.u[-1])) < 1e-9 * np.max(np.abs(column.u[-1]))
+
+
+def test_asm_ghosts_keep_their_lattice_sums_in_the_steady_rows():
+    """A row and its own ghost row move together, so their lattice sum keeps its offset 0: the
+    steady ASM rows differ from the eulerian column at h/dx = 2 (5e-4 of the slip at h = 1/20),
+    and equal a steady solve built with those sums by hand (`mean_sums` with the ghosts averaged
+    would give the column)."""
+    p = RunParams(scheme="lagrangian", model="rows", integrator="steady", extension="ASM", h=1 / 20, hdx=2)
+    rows = sphcore.run(p)
+    column = sphcore.run(p.replace(scheme="eulerian", integrator="steady"))
+    assert 1e-4 < abs(rows.slip / column.slip - 1) < 2e-3
 
 
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK", "ADAMI"])

@@ -1,142 +1,327 @@
-r"""The paper's sec. VII claims, tested candidate by candidate.
+r"""The paper's sec. VII claims as a matrix: candidate causes x slip estimators (docs/reports.md).
 
-The paper finds, for its 2D Lagrangian runs against its previous (eulerian)
-ones, that "the residual slip velocity has been increased by the Lagrangian
-movement of the particles" for U0M, that for ASM "this increment is almost
-negligible", and that TAK "shows an unexpected large residual velocity". For
-each candidate cause this report computes the ratio
+The paper finds, for its 2D Lagrangian runs (h/dx = 2) against its eulerian
+ones (h/dx = 512/15), that "the residual slip velocity has been increased by
+the Lagrangian movement of the particles" for U0M, that for ASM "this
+increment is almost negligible", and that TAK "shows an unexpected large
+residual velocity". For each candidate cause and each slip estimator of
+`sphcore.slip` this report computes, at every h, the ratio
 
-    R = slip(lagrangian, candidate) / slip(eulerian reference)
+    R = slip_e(lagrangian side of the candidate) / slip_e(its reference)
 
-for U0M, ASM and TAK at every h, the reference being the eulerian column at
-the h/dx of the paper's Fig. 17 (512/15), both measured with the same
-estimator, and says whether the three-claim pattern appears:
+for U0M, ASM and TAK, both sides read by the same estimator e and in the same
+state (:data:`CANDIDATES`): ``steady`` candidates (direct solves of the
+stationary state, the row model's included) against the steady eulerian
+column; ``window`` candidates (time means over a window that opens after 5
+slowest-mode time constants) against the eulerian column over the same
+window. The pattern appears in a (candidate, estimator) cell when the medians
+over h give U0M >= 1 + UP, ASM within 1 +- SAME and TAK >= MUCH.
 
-- U0M up: the median R over h at least 1 + UP;
-- ASM about the same: the median R within 1 +- SAME;
-- TAK much larger: the median R at least MUCH.
-
-Each case of the report carries a `label` (config.yaml, reports.lagrangian_claims);
-:data:`CANDIDATES` says which labels make each candidate. Off the lattice the slip is
-the time mean over the last half of the run (`slip_mean`), averaged over the seeds.
+Off the lattice a candidate's slip at each h is the mean over its seeds, with
+the 95 % interval of the mean (Student's t); a disorder candidate *changes* a
+ratio when the lattice's ratio over the same window (``lattice_window``) lies
+outside that interval.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pandas as pd
 
-from .. import plots, selection, writing
+from .. import plots, selection, slip, theory, writing
 
 UP, SAME, MUCH = 0.05, 0.10, 10.0
 EXTENSIONS = ("U0M", "ASM", "TAK")
-#: candidate -> (lagrangian label, reference label, slip variable, extension replacing TAK or None)
-CANDIDATES = {
-    "the paper's setting: rows, h/dx = 2": ("lattice", "eulerian", "slip", None),
-    "the naive estimator on both": ("lattice", "eulerian", "slip_naive", None),
-    "four wall rows (sec. VI) instead of 3h": ("four_rows", "eulerian", "slip", None),
-    "Morris's 0.01 h^2 term": ("morris", "eulerian", "slip", None),
-    "the clamp (TAKC for TAK)": ("lattice", "eulerian", "slip", "TAKC"),
-    "the same h/dx = 2 in the eulerian column": ("lattice", "eulerian_hdx2", "slip", None),
-    "the time step / 4": ("dt_quarter", "eulerian", "slip", None),
-    "disorder 0.1 dx": ("jitter_0.1", "eulerian", "slip_mean", None),
-    "disorder 0.3 dx": ("jitter_0.3", "eulerian", "slip_mean", None),
-    "WCSPH on the lattice": ("wcsph", "eulerian", "slip", None),
-    "WCSPH, disorder 0.1 dx": ("wcsph_jitter_0.1", "eulerian", "slip_mean", None),
-    "WCSPH, disorder 0.3 dx": ("wcsph_jitter_0.3", "eulerian", "slip_mean", None),
-}
+ESTIMATORS = tuple(slip.ESTIMATORS)
+#: the run attributes a candidate can sweep (one candidate per value)
+SWEEPS = ("hdx_requested", "wall_offset", "wall_volume")
 
 
-def _slips(runs, labels: dict) -> pd.DataFrame:
-    """One row per (label, extension, h): the mean and std over seeds of each slip variable."""
+@dataclasses.dataclass(frozen=True)
+class Candidate:
+    """A cause to try: the label of its lagrangian-side runs (config.yaml, reports.lagrangian_claims),
+    the label of its reference runs, the state both are in, the run attribute it sweeps (one
+    candidate per value, `{value}` in its name) and the extension that stands in for TAK."""
+
+    name: str
+    label: str
+    reference: str
+    state: str
+    sweep: str | None = None
+    tak_as: str | None = None
+    group: str = "setting"  # what kind of cause: setting, estimator-free geometry, wall points, operator, motion
+
+
+CANDIDATES = (
+    Candidate("the paper's setting: rows, h/dx = 2", "lattice", "eulerian", "steady"),
+    Candidate("the eulerian column at h/dx = 2", "eulerian_hdx2", "eulerian", "steady", group="resolution"),
+    Candidate("lagrangian h/dx = {value}", "hdx_sweep", "eulerian", "steady", sweep="hdx_requested",
+              group="resolution"),
+    Candidate("four wall rows (lagrangian only)", "four_rows", "eulerian", "steady", group="wall points"),
+    Candidate("four wall rows on both sides (sec. VI)", "four_rows", "eulerian_four_rows", "steady",
+              group="wall points"),
+    Candidate("wall rows offset by {value} dx", "wall_offset", "eulerian", "steady", sweep="wall_offset",
+              group="wall points"),
+    Candidate("wall points of {value} x the fluid volume", "wall_volume", "eulerian", "steady", sweep="wall_volume",
+              group="wall points"),
+    Candidate("TAKC (the clamp) for TAK", "lattice", "eulerian", "steady", tak_as="TAKC", group="wall points"),
+    Candidate("the kernel's second derivative (lagrangian only)", "kernel_laplacian", "eulerian", "steady",
+              group="operator"),
+    Candidate("the lattice, time-averaged", "lattice_window", "eulerian_window", "window", group="motion"),
+    Candidate("the time step / 4", "dt_quarter", "eulerian_window", "window", group="motion"),
+    Candidate("Morris's 0.01 h^2 term", "morris", "eulerian_window", "window", group="operator"),
+    Candidate("disorder 0.1 dx", "jitter_0.1", "eulerian_window", "window", group="motion"),
+    Candidate("disorder 0.3 dx", "jitter_0.3", "eulerian_window", "window", group="motion"),
+    Candidate("WCSPH on the lattice", "wcsph", "eulerian_window", "window", group="motion"),
+    Candidate("WCSPH, disorder 0.1 dx", "wcsph_jitter_0.1", "eulerian_window", "window", group="motion"),
+    Candidate("WCSPH, disorder 0.3 dx", "wcsph_jitter_0.3", "eulerian_window", "window", group="motion"),
+)
+#: disorder candidates and the lattice candidate in the same state they are judged against
+DISORDER = {"jitter_0.1": "lattice_window", "jitter_0.3": "lattice_window",
+            "wcsph_jitter_0.1": "wcsph", "wcsph_jitter_0.3": "wcsph"}
+
+
+def slips(runs, labels: dict) -> pd.DataFrame:
+    """One row per run: its label, extension, h, state, seed, L1, the swept attributes and
+    slip_<e> for every estimator e (NaN where the run has none)."""
     rows = []
     for i in range(runs.sizes["run"]):
         one = runs.isel(run=i)
-        values = {n: float(one[n]) for n in ("slip", "slip_naive", "slip_mean")}
-        if math.isnan(values["slip_mean"]):  # on the lattice the slip does not fluctuate
-            values["slip_mean"] = values["slip"]
-        rows.append({"label": labels[str(one["path"].item())], "extension": str(one["extension"].item()),
-                     "h": float(one["h"].item()), **values})
-    table = pd.DataFrame(rows)
-    grouped = table.groupby(["label", "extension", "h"])
-    out = grouped.mean().join(grouped["slip_mean"].std().rename("slip_mean_std"))
-    return out.join(grouped.size().rename("seeds")).reset_index()
+        row = {"label": labels[str(one["path"].item())], "extension": str(one["extension"].item()),
+               "h": float(one["h"].item()), "state": str(one["state"].item()), "seed": int(one["seed"].item()),
+               "jitter": float(one["jitter"].item()), "L1": float(one["L1"].item())}
+        row.update({name: float(one[name].item()) for name in SWEEPS})
+        row.update({e: float(one[f"slip_{e}"].item()) for e in ESTIMATORS})
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
-def claims_table(runs, labels: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(ratios, verdicts): R per candidate x extension x h, and per candidate whether each claim
-    and the whole pattern appear (candidates whose runs are absent are left out)."""
-    slips = _slips(runs, labels).set_index(["label", "extension", "h"])
-    ratios, verdicts = [], []
-    for candidate, (lag, ref, var, tak_as) in CANDIDATES.items():
-        median = {}
-        for ext in EXTENSIONS:
-            lag_ext = tak_as if (tak_as and ext == "TAK") else ext
-            if (lag, lag_ext) not in {(k[0], k[1]) for k in slips.index}:
-                break
-            for h in sorted({k[2] for k in slips.index if k[:2] == (lag, lag_ext)}):
-                if (ref, ext, h) not in slips.index:
-                    continue
-                a, b = slips.loc[(lag, lag_ext, h)], slips.loc[(ref, ext, h)]
-                ref_var = "slip_naive" if var == "slip_naive" else "slip"
-                ratios.append({"candidate": candidate, "extension": ext, "lagrangian_extension": lag_ext, "h": h,
-                               "h_label": selection.fraction_label(h), "slip_lagrangian": a[var],
-                               "slip_lagrangian_std": a["slip_mean_std"] if var == "slip_mean" else 0.0,
-                               "seeds": int(a["seeds"]), "slip_eulerian": b[ref_var], "ratio": a[var] / b[ref_var]})
-            values = [r["ratio"] for r in ratios if r["candidate"] == candidate and r["extension"] == ext]
-            if not values:
-                break
-            median[ext] = float(np.median(values))
-        else:
-            claims = {"U0M up": median["U0M"] >= 1 + UP, "ASM about the same": abs(median["ASM"] - 1) <= SAME,
-                      "TAK much larger": median["TAK"] >= MUCH}
-            verdicts.append({"candidate": candidate, **{f"median_{e}": median[e] for e in EXTENSIONS},
-                             **{k: int(v) for k, v in claims.items()}, "pattern": int(all(claims.values()))})
-    return pd.DataFrame(ratios), pd.DataFrame(verdicts)
+def _interval(values: np.ndarray) -> tuple[float, float, float]:
+    """(mean, low, high): the mean and its 95 % interval (Student's t; the mean alone for one value)."""
+    from scipy import stats
+
+    mean = float(np.mean(values))
+    if values.size < 2:
+        return mean, mean, mean
+    half = float(stats.t.ppf(0.975, values.size - 1) * np.std(values, ddof=1) / math.sqrt(values.size))
+    return mean, mean - half, mean + half
 
 
-def plot_claims(ratios: pd.DataFrame):
-    """R against h, one panel per extension, one line per candidate (dashed: particles off the
-    lattice, dotted: WCSPH); shaded: what each claim asks; off the lattice, bars of the standard
-    error of the mean over the seeds."""
+def _variants(table: pd.DataFrame, cand: Candidate):
+    """(name, rows of the candidate's label) for each value of its sweep (one variant without one)."""
+    mine = table[table.label == cand.label]
+    if cand.sweep is None or mine.empty:
+        yield cand.name, mine
+        return
+    for value in sorted(mine[cand.sweep].unique()):
+        yield cand.name.format(value=f"{value:g}"), mine[mine[cand.sweep] == value]
+
+
+def ratios_table(table: pd.DataFrame) -> pd.DataFrame:
+    """R per candidate x estimator x extension x h, with the seeds, L1 and the 95 % interval of the
+    lagrangian side off the lattice. A candidate whose runs (or reference runs) are absent, or whose
+    runs are not in the candidate's state, is left out."""
+    rows = []
+    for cand in CANDIDATES:
+        ref_all = table[(table.label == cand.reference) & (table.state == cand.state)]
+        for name, mine in _variants(table, cand):
+            mine = mine[mine.state == cand.state]
+            for ext in EXTENSIONS:
+                lag_ext = cand.tak_as if (cand.tak_as and ext == "TAK") else ext
+                for h in sorted(mine[mine.extension == lag_ext].h.unique()):
+                    lag = mine[(mine.extension == lag_ext) & np.isclose(mine.h, h, rtol=1e-9)]
+                    ref = ref_all[(ref_all.extension == ext) & np.isclose(ref_all.h, h, rtol=1e-9)]
+                    if ref.empty or lag.empty:
+                        continue
+                    for e in ESTIMATORS:
+                        values = lag[e].to_numpy(float)
+                        reference = float(ref[e].iloc[0])
+                        if np.isnan(values).any() or not math.isfinite(reference) or reference == 0.0:
+                            continue
+                        mean, low, high = _interval(values)
+                        rows.append({"candidate": name, "label": cand.label, "group": cand.group,
+                                     "estimator": e, "state": cand.state, "extension": ext,
+                                     "lagrangian_extension": lag_ext, "h": h, "h_label": selection.fraction_label(h),
+                                     "L1": float(lag.L1.iloc[0]), "seeds": int(values.size),
+                                     "slip_lagrangian": mean, "slip_reference": reference,
+                                     "ratio": mean / reference, "ratio_low": low / reference,
+                                     "ratio_high": high / reference})
+    return pd.DataFrame(rows)
+
+
+def claims(medians: dict) -> dict:
+    """Which of the paper's three claims the medians {U0M, ASM, TAK} of R show, and all three."""
+    out = {"U0M up": medians["U0M"] >= 1 + UP, "ASM about the same": abs(medians["ASM"] - 1) <= SAME,
+           "TAK much larger": medians["TAK"] >= MUCH}
+    out["pattern"] = all(out.values())
+    return out
+
+
+def matrix(ratios: pd.DataFrame) -> pd.DataFrame:
+    """One row per (candidate, estimator): the state, the median R over h of U0M, ASM and TAK, the h
+    range, and which claims appear (0/1)."""
+    rows = []
+    order = list(dict.fromkeys(ratios["candidate"]))
+    for (candidate, e), group in ratios.groupby(["candidate", "estimator"], sort=False):
+        medians = {ext: float(np.median(group[group.extension == ext]["ratio"])) for ext in EXTENSIONS
+                   if (group.extension == ext).any()}
+        if len(medians) < len(EXTENSIONS):
+            continue
+        hs = sorted(group.h.unique())
+        rows.append({"candidate": candidate, "estimator": e, "state": group.state.iloc[0],
+                     "group": group.group.iloc[0], **{f"median_{x}": medians[x] for x in EXTENSIONS},
+                     "h_range": f"{selection.fraction_label(hs[-1])} .. {selection.fraction_label(hs[0])}",
+                     "seeds": int(group.seeds.max()), **{k: int(v) for k, v in claims(medians).items()}})
+    out = pd.DataFrame(rows)
+    out["_c"] = out.candidate.map({c: i for i, c in enumerate(order)})
+    out["_e"] = out.estimator.map({e: i for i, e in enumerate(ESTIMATORS)})
+    return out.sort_values(["_c", "_e"]).drop(columns=["_c", "_e"]).reset_index(drop=True)
+
+
+def disorder_changes(ratios: pd.DataFrame) -> pd.DataFrame:
+    """Per disorder candidate, estimator, extension and h: its R with the 95 % interval over seeds,
+    the R of the lattice in the same state, and whether that lies outside the interval."""
+    rows = []
+    labels = ratios.drop_duplicates("candidate").set_index("candidate")["label"]
+    for candidate, label in labels.items():
+        if label not in DISORDER:
+            continue
+        control = ratios[ratios.label == DISORDER[label]]
+        for _, r in ratios[ratios.candidate == candidate].iterrows():
+            c = control[(control.estimator == r.estimator) & (control.extension == r.extension)
+                        & np.isclose(control.h, r.h, rtol=1e-9)]
+            if c.empty:
+                continue
+            lattice = float(c.ratio.iloc[0])
+            rows.append({"candidate": candidate, "estimator": r.estimator, "extension": r.extension,
+                         "h_label": r.h_label, "seeds": r.seeds, "L1": r.L1, "ratio": r.ratio,
+                         "ratio_low": r.ratio_low, "ratio_high": r.ratio_high, "ratio_lattice": lattice,
+                         "changed": int(not r.ratio_low <= lattice <= r.ratio_high)})
+    return pd.DataFrame(rows)
+
+
+def asm_against_eq32(table: pd.DataFrame, gradp: float, mu: float, moments) -> pd.DataFrame:
+    """ASM's steady slip over eq. (32)'s -gradP h^2/(2 M0 mu), median over h, per estimator, for the
+    lagrangian rows at h/dx = 2 and the eulerian column at 512/15: how far "ASM below eq. (32)"
+    depends on the ruler."""
+    rows = []
+    for label, where in (("lattice", "lagrangian rows, h/dx = 2"), ("eulerian", "eulerian column, h/dx = 512/15")):
+        sub = table[(table.label == label) & (table.extension == "ASM") & (table.state == "steady")]
+        if sub.empty:
+            continue
+        eq32 = np.array([theory.asm_residual_slip(gradp, mu, h, moments) for h in sub.h])
+        rows.append({"runs": where, **{e: float(np.median(sub[e].to_numpy(float) / eq32)) for e in ESTIMATORS}})
+    return pd.DataFrame(rows)
+
+
+# -- what holds --------------------------------------------------------------------------------
+
+def findings(mat: pd.DataFrame) -> list[str]:
+    """The conclusions the matrix supports, as sentences: the (candidate, estimator) cells that show
+    the whole pattern, and per claim the candidates for which it holds under every estimator, under
+    some only, or under none."""
+    lines = []
+    hits = mat[mat.pattern == 1]
+    if hits.empty:
+        lines.append("No (candidate, estimator) pair gives the whole pattern.")
+    else:
+        cells = "; ".join(f"{c} read by {', '.join(g.estimator)}" for c, g in hits.groupby("candidate", sort=False))
+        lines.append(f"The whole pattern appears for {len(hits)} of {len(mat)} (candidate, estimator) pairs: {cells}.")
+    for claim in ("U0M up", "ASM about the same", "TAK much larger"):
+        per = mat.groupby("candidate", sort=False)[claim]
+        every = [c for c, v in per if v.all()]
+        some = [f"{c} ({', '.join(mat[(mat.candidate == c) & (mat[claim] == 1)].estimator)})"
+                for c, v in per if v.any() and not v.all()]
+        lines.append(f"'{claim}' holds under every estimator for: {', '.join(every) or 'no candidate'}; "
+                     f"under some estimators only for: {'; '.join(some) or 'no candidate'}.")
+    return lines
+
+
+# -- the figure -----------------------------------------------------------------------------------
+
+def plot_matrix(mat: pd.DataFrame):
+    """Candidates (rows) x estimators (columns), one panel per extension's median R (colour: log10 R,
+    the value written in the cell; a frame where the claim holds) and a fourth panel with the cells
+    where the whole pattern appears."""
+    import matplotlib.colors as mcolors
+
     plt = plots.pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.8))
-    tab20 = plt.get_cmap("tab20").colors
-    colors = tab20[0::2] + tab20[1::2]  # 20 distinct colours, the dark ones first
-    bands = {"U0M": (1 + UP, 1e4), "ASM": (1 - SAME, 1 + SAME), "TAK": (MUCH, 1e4)}
+    cands = list(dict.fromkeys(mat.candidate))
+    ests = [e for e in ESTIMATORS if e in set(mat.estimator)]
+    grid = {(r["candidate"], r["estimator"]): r for r in mat.to_dict("records")}
+    fig, axes = plt.subplots(1, 4, figsize=(19, 0.36 * len(cands) + 2.6), sharey=True,
+                             gridspec_kw={"width_ratios": [1, 1, 1, 0.8]})
+    norm = mcolors.TwoSlopeNorm(vmin=-1.5, vcenter=0.0, vmax=3.0)
+    claim_of = {"U0M": "U0M up", "ASM": "ASM about the same", "TAK": "TAK much larger"}
+    titles = {"U0M": f"U0M: R (claim: R >= {1 + UP:g})", "ASM": f"ASM: R (claim: {1 - SAME:g} <= R <= {1 + SAME:g})",
+              "TAK": f"TAK: R (claim: R >= {MUCH:g})"}
     for ax, ext in zip(axes, EXTENSIONS):
-        ax.axhspan(*bands[ext], color="0.85", zorder=0)
-        for n, (candidate, group) in enumerate(ratios[ratios.extension == ext].groupby("candidate", sort=False)):
-            g = group.sort_values("h")
-            sem = g["slip_lagrangian_std"] / np.sqrt(g["seeds"]) / g["slip_eulerian"]  # standard error over seeds
-            ax.errorbar(g["h"], g["ratio"], yerr=sem, marker="o", ms=3,
-                        color=colors[n % len(colors)], lw=1.1,
-                        ls=":" if "WCSPH" in candidate else "--" if "disorder" in candidate else "-",
-                        label=candidate if ext == EXTENSIONS[0] else None, capsize=2)
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.axhline(1.0, color="k", lw=0.7)
-        shown = np.concatenate([ratios[ratios.extension == ext]["ratio"].to_numpy(float), [1.0, bands[ext][0]]])
-        ax.set_ylim(0.8 * shown.min(), 1.25 * shown.max())
-        plots.fraction_ticks(ax, ratios["h"])
-        ax.set_title({"U0M": "U0M: the paper says larger", "ASM": "ASM: the paper says about the same",
-                      "TAK": "TAK: the paper says much larger"}[ext], fontsize=9)
-        ax.set_xlabel("smoothing length h (m)")
-    axes[0].set_ylabel("slip lagrangian / slip eulerian (h/dx = 512/15)")
-    fig.legend(loc="outside lower center", ncol=3, fontsize=7)
-    fig.suptitle("The paper's sec. VII claims, candidate by candidate (shaded: what each claim asks; dashed: "
-                 "off the lattice, dotted: WCSPH; bars: standard error over the seeds)", fontsize=10)
+        values = np.full((len(cands), len(ests)), np.nan)
+        for i, c in enumerate(cands):
+            for j, e in enumerate(ests):
+                if (c, e) in grid:
+                    values[i, j] = grid[(c, e)][f"median_{ext}"]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            shown = np.log10(np.where(values > 0, values, np.nan))
+        image = ax.imshow(shown, cmap="RdBu_r", norm=norm, aspect="auto")
+        for i, c in enumerate(cands):
+            for j, e in enumerate(ests):
+                if (c, e) not in grid:
+                    continue
+                v = values[i, j]
+                text = f"{v:.3g}" if abs(v) < 1e4 else f"{v:.0e}"
+                ax.text(j, i, text, ha="center", va="center", fontsize=6.5,
+                        color="white" if abs(norm(shown[i, j]) - 0.5) > 0.35 else "black")
+                if grid[(c, e)][claim_of[ext]]:
+                    ax.add_patch(plt.Rectangle((j - 0.48, i - 0.48), 0.96, 0.96, fill=False, lw=1.6, ec="k"))
+        ax.set_title(titles[ext], fontsize=9)
+        ax.set_xticks(range(len(ests)), ests, rotation=45, ha="right", fontsize=8)
+    pattern = np.array([[grid[(c, e)]["pattern"] if (c, e) in grid else np.nan for e in ests]
+                        for c in cands], dtype=float)
+    axes[3].imshow(pattern, cmap=mcolors.ListedColormap(["0.93", "#1a9641"]), vmin=0, vmax=1, aspect="auto")
+    for i in range(len(cands)):
+        for j in range(len(ests)):
+            if pattern[i, j] == 1:
+                axes[3].text(j, i, "yes", ha="center", va="center", fontsize=7, color="white")
+    axes[3].set_title("the whole pattern", fontsize=9)
+    axes[3].set_xticks(range(len(ests)), ests, rotation=45, ha="right", fontsize=8)
+    states = {c: s for c, s in zip(mat.candidate, mat.state)}
+    axes[0].set_yticks(range(len(cands)), [f"{c}  [{states[c]}]" for c in cands], fontsize=8)
+    cbar = fig.colorbar(image, ax=axes[:3], location="bottom", shrink=0.5, pad=0.16, aspect=40)
+    cbar.set_label("log10 R, R = median over h of slip lagrangian / slip reference (same estimator, same state)")
+    fig.suptitle("The paper's sec. VII claims: candidate causes x slip estimators (frame: the claim holds)",
+                 fontsize=11)
     return fig
 
 
 def make(paths, outputs, options) -> None:
     labels = {p: meta["label"] for p, meta in options["cases"].items()}
-    ratios, verdicts = claims_table(selection.load_runs(paths), labels)
-    found = verdicts[verdicts.pattern == 1]["candidate"].tolist()
-    note = (f"Pattern (U0M median ratio >= {1 + UP:g}, ASM within {1 - SAME:g} ... {1 + SAME:g}, TAK >= {MUCH:g}) "
-            f"appears for: {', '.join(found) if found else 'no candidate'}.\n\n"
-            + writing.to_markdown(verdicts, formats={f"median_{e}": ".4g" for e in EXTENSIONS}))
-    writing.write_table(ratios, outputs["csv"], outputs["md"], "The paper's sec. VII claims: lagrangian over eulerian "
-                        "slip per candidate cause", note=note, md_formats={"ratio": ".4g"})
-    plots.save(plot_claims(ratios), outputs["pdf"], outputs["png"])
+    runs = selection.load_runs(paths)
+    table = slips(runs, labels)
+    ratios = ratios_table(table)
+    mat = matrix(ratios)
+    changes = disorder_changes(ratios)
+    eq32 = asm_against_eq32(table, selection.common(runs, "gradp"), selection.common(runs, "mu"),
+                            selection.moments_of(runs))
+    lead = [f"Pattern: U0M median ratio >= {1 + UP:g}, ASM within {1 - SAME:g} ... {1 + SAME:g}, TAK >= {MUCH:g}. "
+            "Both sides of each ratio are read by the same estimator, in the same state (steady: direct solves; "
+            "window: time means after 5 slowest-mode time constants).", "", *[f"- {line}" for line in findings(mat)]]
+    note = []
+    if not changes.empty:
+        moved = changes[changes.changed == 1]
+        note += [f"**Disorder against the lattice in the same state**: {len(moved)} of {len(changes)} (candidate, "
+                 f"estimator, extension, h) ratios lie outside the 95 % interval of their seeds "
+                 f"({int(changes.seeds.min())} to {int(changes.seeds.max())} seeds, L1 = "
+                 f"{', '.join(f'{v:g}' for v in sorted(changes.L1.unique()))}).", "",
+                 writing.to_markdown(changes, formats={k: ".4g" for k in ("ratio", "ratio_low", "ratio_high",
+                                                                           "ratio_lattice")}), ""]
+    if not eq32.empty:
+        note += ["**Steady ASM slip over eq. (32)**, median over h, per estimator", "",
+                 writing.to_markdown(eq32, formats={e: ".4f" for e in ESTIMATORS})]
+    writing.write_table(ratios, outputs["csv"], outputs["md"], "The paper's sec. VII claims: the median over h of "
+                        "R = slip lagrangian / slip reference, per candidate cause and slip estimator (the CSV: R "
+                        "at every h)", note="\n".join(note), md_table=mat,
+                        md_formats={f"median_{e}": ".4g" for e in EXTENSIONS}, lead="\n".join(lead))
+    plots.save(plot_matrix(mat), outputs["pdf"], outputs["png"])

@@ -22,14 +22,14 @@ def speed_vs_error_table(datasets) -> pd.DataFrame:
     """One row per configuration (scheme, extension, h, hdx, integrator, model, jitter): the
     solve's wall time, the build time (operator assembly, lattices), the peak memory of the
     process that ran it, the stationary error max|u - u*| and the slip error |slip| (off the
-    lattice: the slip's time mean), as means over the seeds with their standard deviations.
+    lattice: the time mean over its window), as means over the seeds with their standard deviations.
 
     dist_steady is max|u - u_steady| against the steady-integrator run with the same
     (scheme, extension, h, hdx) when there is one (NaN otherwise, e.g. 2D).
     """
     rows = []
     for ds in datasets:
-        slip = float(ds["slip_mean"]) if "slip_mean" in ds else float(ds["slip"])
+        slip = float(ds["slip"])  # in the run's state: a time window's mean off the lattice
         rows.append({**key(ds), "hdx_requested": float(ds.attrs["hdx_requested"]), "model": ds.attrs["model"],
                      "jitter": float(ds.attrs["jitter"]),
                      "stop_reason": ds.attrs["stop_reason"], "steps": int(ds["steps"]),

@@ -31,6 +31,11 @@ class Model:
     build: Callable
     warm_up_case: dict  # RunParams fields of a tiny run that compiles every loop of the model
     options: tuple = ()  # RunParams fields beyond the common ones that the model honours (jitter, ...)
+    #: integrators of another problem kind the model can also build for (rows: `steady`, whose
+    #: build returns a column problem)
+    extra_integrators: tuple = ()
+    #: (RunParams, Extension) -> why the model cannot run them (one line naming the parameter), or None
+    refuse: Callable | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,7 +94,7 @@ def models_with(option: str) -> list:
 def integrators_for(model: Model) -> tuple:
     from .. import integrators
 
-    return integrators.for_problem(model.kind)
+    return integrators.for_problem(model.kind) + tuple(model.extra_integrators)
 
 
 def undefined(scheme: Scheme, ext, integrator) -> str | None:

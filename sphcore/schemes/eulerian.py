@@ -4,14 +4,18 @@ Fluid particles sit at x_i = (i + 1/2) dx, i = 0..N-1, dx = 1/N, N = round(hdx/h
 none on the walls. Wall layers at the mirrored positions -(k + 1/2) dx and
 1 + (k + 1/2) dx, k = 0..n_w - 1, with n_w = ceil(R hdx) (enough to fill the
 kernel support; the paper's four rows cannot when h/dx = 512/15) unless
-`wall_layers` is set. The discrete Laplacian of eq. (3), with the exact 1D
-marginal f1 of the kernel,
+`wall_layers` is set. A fixed wall (every extension but ASM, whose ghosts are
+the fluid's mirror images) can be moved `wall_offset` dx away from the fluid
+and given `wall_volume` times a fluid particle's volume. The discrete
+Laplacian of eq. (3), with the exact 1D marginal f1 of the kernel,
 
 .. math::
 
     \langle\Delta u\rangle_a = \frac{2}{h^2}\sum_b dx\, f_1(|x_b - x_a|/h)\,\frac{1}{h}\,(u_b - u_a),
 
-is linear in u for every extension, so it is assembled once (banded).
+(or, with `laplacian = kernel`, the marginal of the kernel's second derivative,
+`kernels.Gaussian.f1_kernel`) is linear in u for every extension, so it is
+assembled once (banded).
 ASM ghosts are the mirror images of fluid particles; ADAMI's Shepard average
 is sum_j dx w1 u_j / sum_j dx w1 over the fluid; TAKR divides by
 Gamma_a = sum_j dx w1(|x_j - x_a|/h)/h.
@@ -37,10 +41,13 @@ def build(p, kernel, ext, scene) -> ColumnOperator:
     n_w = p.wall_layers if p.wall_layers is not None else int(math.ceil(r))
     pref = 2.0 / h ** 2
     K = min(N - 1, int(math.ceil(r)) + 1)  # ghosts and Shepard points stay within this
-    depth = (np.arange(n_w) + 0.5) * dx
+    mirrored = ext.wall_points == "mirror"  # ASM's ghosts are the fluid's mirror images: no offset, its volume
+    depth = (np.arange(n_w) + 0.5 + (0.0 if mirrored else p.wall_offset)) * dx
+    wall_volume = 1.0 if mirrored else p.wall_volume
+    weight = kernel.f1 if p.laplacian == "morris" else kernel.f1_kernel
 
     def kernel_f(dist):
-        return dx * kernel.f1(dist / h) / h
+        return dx * weight(dist / h) / h
 
     def shepard(xb):
         """Shepard rows at wall positions xb over the fluid particles within support: (cols, S)."""
@@ -61,8 +68,8 @@ def build(p, kernel, ext, scene) -> ColumnOperator:
                 xb, d_a, U_B, mirror_idx = -depth, x[a], scene.u_bottom, np.arange(n_w)
             else:
                 xb, d_a, U_B, mirror_idx = 1.0 + depth, 1.0 - x[a], scene.u_top, N - 1 - np.arange(n_w)
-            wb = pref * kernel_f(np.abs(xb - x[a]))
-            sel = wb > 0.0
+            wb = wall_volume * pref * kernel_f(np.abs(xb - x[a]))
+            sel = wb != 0.0
             if not sel.any():
                 continue
             mirror = (mirror_idx[sel][:, None], np.ones((sel.sum(), 1))) if ext.k_mirror else None
@@ -90,4 +97,5 @@ def build(p, kernel, ext, scene) -> ColumnOperator:
 register(Scheme("eulerian", "a fixed column of particles, none on the walls (paper sec. VI)",
                 default_model="column", default_integrator="euler"))
 register_model(Model("eulerian", "column", "banded operator on the particle column", "column", build_with(build),
-                     warm_up_case=dict(extension="ADAMI", h=0.125, hdx=1.0, t_max=1e-3)))
+                     warm_up_case=dict(extension="ADAMI", h=0.125, hdx=1.0, t_max=1e-3),
+                     options=("wall_offset", "wall_volume", "laplacian")))

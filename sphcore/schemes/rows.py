@@ -55,10 +55,13 @@ import numpy as np
 
 from .. import kernels, slip
 from . import Model, register_model
+from .column import ColumnProblem
+from .column_operator import ColumnOperator
 
 
-#: kc = [dx, cutoff^2, 1/h^2, C, sigma V/h^2]
-DX, CUT2, INV_H2, C_PAIR, GAMMA_SCALE = range(5)
+#: kc = [dx, cutoff^2, 1/h^2, C, sigma V/h^2, the wall rows' volume over a fluid row's, 1: the kernel's
+#: second derivative instead of Morris's eq. (3) (the weight e (q^2 - 1), `kernels.Gaussian.f1_kernel`)]
+DX, CUT2, INV_H2, C_PAIR, GAMMA_SCALE, WALL_VOLUME, KERNEL_FORM = range(7)
 
 
 @numba.njit(cache=True)
@@ -75,9 +78,11 @@ def lattice_sum(delta, dy2, ey, kc, cm):
     q = math.exp(-2.0 * d * dx * kc[INV_H2])
     q_inv = 1.0 / q
     acc = 0.0
+    acc2 = 0.0  # the same terms times (d +- m dx)^2, for the kernel's second derivative
     n = 0
     if d * d + dy2 < cut2:
         acc = 1.0  # c_0 q^0
+        acc2 = d * d
         n = 1
     qm = 1.0
     for m in range(1, cm.shape[0]):  # m = 1, 2, ...
@@ -86,6 +91,7 @@ def lattice_sum(delta, dy2, ey, kc, cm):
             break
         qm *= q
         acc += cm[m] * qm
+        acc2 += cm[m] * qm * d1 * d1
         n += 1
     qm = 1.0
     for m in range(1, cm.shape[0]):  # m = -1, -2, ...
@@ -94,8 +100,12 @@ def lattice_sum(delta, dy2, ey, kc, cm):
             break
         qm *= q_inv
         acc += cm[m] * qm
+        acc2 += cm[m] * qm * d1 * d1
         n += 1
-    return ey * math.exp(-d * d * kc[INV_H2]) * acc, n
+    scale = ey * math.exp(-d * d * kc[INV_H2])
+    if kc[KERNEL_FORM] != 0.0:  # sum of e (q^2 - 1), q^2 = ((d + m dx)^2 + dy^2)/h^2
+        return scale * ((acc2 + dy2 * acc) * kc[INV_H2] - acc), n
+    return scale * acc, n
 
 
 @numba.njit(cache=True)
@@ -169,6 +179,8 @@ def row_laplacian(lap, gam, cnt, u, x2, walls, val, sums, kc, coef, scale):
             beta = min(beta_max, 1.0 + wdb[w] / abs(ya - wyw[w]))
             sw += ew[i, w] * (val[w] + tak * ((1.0 - beta) * ua + beta * wub[w]) - ua)
             n += nw[i, w]
+        if kc[WALL_VOLUME] != 1.0:
+            sw *= kc[WALL_VOLUME]
         lap[i] = scale * kc[C_PAIR] * (sf + sw) / (1.0 + renorm * (kc[GAMMA_SCALE] * g - 1.0))
         gam[i] = g
         cnt[i] = n - 1  # the self pair
@@ -185,13 +197,15 @@ def evaluate(lap, u, s, x2, walls, geometry, work, kc, cm, coef, mu):
 
 
 def wall_rows(p, ext, scene, n_rows: int, n_w: int, dx: float):
-    """Wall rows as (x2, U_B, d_b, y_wall, src): fixed lattices (src = -1, offset 0) or
-    ASM ghost rows of the fluid rows next to each wall (src = the mirrored row)."""
+    """Wall rows as (x2, U_B, d_b, y_wall, src): fixed lattices (src = -1, offset 0) at depths
+    (k + 1/2 + wall_offset) dx, or ASM ghost rows of the fluid rows next to each wall (src = the
+    mirrored row, at its mirror depth)."""
     k = np.arange(n_w)
-    depth = (k + 0.5) * dx
     if ext.wall_points == "mirror":
+        depth = (k + 0.5) * dx
         src = np.concatenate([k, n_rows - 1 - k])
     else:
+        depth = (k + 0.5 + p.wall_offset) * dx
         src = np.full(2 * n_w, -1)
     return (np.concatenate([-depth, 1.0 + depth]),
             np.concatenate([np.full(n_w, scene.u_bottom), np.full(n_w, scene.u_top)]),
@@ -222,8 +236,10 @@ class RowSystem:
         self.x2 = (np.arange(self.n_rows) + 0.5) * self.dx
         self.walls = wall_rows(p, ext, scene, self.n_rows, self.n_w, self.dx)
         V = self.dx ** 2
+        wall_volume = 1.0 if ext.wall_points == "mirror" else p.wall_volume  # ghosts: the fluid's volume
+        self.kernel_form = p.laplacian == "kernel"
         self.kc = np.array([self.dx, cutoff ** 2, 1.0 / h ** 2, 4.0 * kernel.sigma * V / h ** 4,
-                            kernel.sigma * V / h ** 2])
+                            kernel.sigma * V / h ** 2, wall_volume, float(self.kernel_form)])
         M = int(math.ceil(cutoff / self.dx)) + 1
         self.cm = np.exp(-(np.arange(M + 1) * self.dx) ** 2 * self.kc[INV_H2])  # c_m, 0 <= m <= M
         self.J = int(math.ceil(cutoff / self.dx))
@@ -245,7 +261,13 @@ class RowSystem:
         return lap, int(terms)
 
     def gershgorin(self) -> float:
-        """The particle solver's bound on the t = 0 lattice (`lagrangian.gershgorin`), per row."""
+        """The particle solver's bound on the t = 0 lattice (`lagrangian.gershgorin`), per row; with
+        the kernel's second derivative, whose weights change sign, max_i sum_j |A_ij| of the t = 0
+        operator itself (`operator_matrix`)."""
+        if self.kernel_form:
+            sums = self.work()[3]
+            pair_sums(sums, np.zeros(self.n_rows), self.walls, self.geometry, self.kc, self.cm)
+            return float(np.max(np.abs(operator_matrix(self, sums)[0]).sum(axis=1)))
         val, gam, cnt, sums = self.work()
         u = -np.ones(self.n_rows)
         wx2, wub, wdb, wyw, wsrc = self.walls
@@ -333,9 +355,120 @@ class RowModel:
                 "particle_pairs_equivalent": self.pairs * rs.m1, "model_note": "rows: exact for v = 0 uniform rows"}
 
 
+# -- the stationary state of the rows -------------------------------------------------------
+
+def mean_lattice_sums(dy2, ey, kc):
+    r"""E(delta, dy) averaged over the offset delta in [0, dx): the lattice sum becomes the integral
+
+    .. math::   \bar E(dy) = \frac1{dx}\int_{-X}^{X} e^{-(x^2 + dy^2)/h^2} dx
+                = e^{-dy^2/h^2} \frac{\sqrt\pi h}{dx} \mathrm{erf}(X/h),\quad X = \sqrt{cut^2 - dy^2},
+
+    (the eulerian column's marginal of the 2D kernel; with the kernel's second derivative the
+    integrand carries (x^2 + dy^2)/h^2 - 1, `kernels.Gaussian.f1_kernel`); 0 beyond the cutoff."""
+    from scipy.special import erf
+
+    h = 1.0 / math.sqrt(kc[INV_H2])
+    inside = dy2 < kc[CUT2]
+    dy2 = np.where(inside, dy2, 0.0)  # beyond the cutoff (inf past the last row): masked below
+    a = np.sqrt(kc[CUT2] - dy2) / h
+    integral = math.sqrt(math.pi) * erf(a)  # of e^{-t^2} over |t| < a
+    if kc[KERNEL_FORM] != 0.0:  # of e^{-t^2} (t^2 + dy^2/h^2 - 1)
+        integral = (dy2 * kc[INV_H2] - 0.5) * integral - a * np.exp(-a * a)
+    return np.where(inside, ey * h / kc[DX] * integral, 0.0)
+
+
+def mean_sums(rs: "RowSystem", u=None, same_speed: float = 0.0):
+    """The `pair_sums` tables of the rows' stationary state: every pair of rows that slide past each
+    other sees its lattice sum averaged over their offset (`mean_lattice_sums`); the pairs that
+    move together keep the lattice sum of their offset 0 (the row and itself, a row and its own
+    ASM ghost row and, once u is known, rows whose speeds differ by at most `same_speed`, such
+    as the mirror-image rows of Poiseuille flow) (docs/schemes.md#the-stationary-state-of-the-rows)."""
+    n = rs.n_rows
+    lattice = rs.work()[3]
+    pair_sums(lattice, np.zeros(n), rs.walls, rs.geometry, rs.kc, rs.cm)  # every offset 0
+    ef, nf, ew, nw = lattice
+    dy2f, eyf, dy2w, eyw = rs.geometry
+    src = rs.walls[4]
+    rows = np.arange(n)
+    together_w = src[None, :] == rows[:, None]
+    together_f = np.zeros(ef.shape, bool)
+    together_f[:, 0] = True
+    if u is not None:
+        partner = np.minimum(rows[:, None] + np.arange(ef.shape[1])[None, :], n - 1)
+        together_f |= np.abs(u[partner] - u[:, None]) <= same_speed
+        moving = np.where(src >= 0, u[np.maximum(src, 0)], rs.walls[1])  # the wall row's speed
+        together_w |= np.abs(moving[None, :] - u[:, None]) <= same_speed
+    ef = np.where(together_f, ef, mean_lattice_sums(dy2f, eyf, rs.kc))
+    ew = np.where(together_w, ew, mean_lattice_sums(dy2w, eyw, rs.kc))
+    return ef, nf, ew, nw
+
+
+def operator_matrix(rs: "RowSystem", sums):
+    """(A, c), dense, of <Lap u> = A u + c with the lattice sums `sums`: the Laplacian is affine in u,
+    so c = L(0) and A e_j = L(e_j) - c (one evaluation per row)."""
+    n = rs.n_rows
+    val, gam, cnt, _ = rs.work()
+    lap = np.empty(n)
+
+    def laplacian(u):
+        wall_values(val, u, rs.walls, sums, rs.coef)
+        row_laplacian(lap, gam, cnt, u, rs.x2, rs.walls, val, sums, rs.kc, rs.coef, 1.0)
+        return lap.copy()
+
+    c = laplacian(np.zeros(n))
+    A = np.empty((n, n))
+    for j in range(n):
+        unit = np.zeros(n)
+        unit[j] = 1.0
+        A[:, j] = laplacian(unit) - c
+    return A, c
+
+
+def mean_operator(rs: "RowSystem", sums, u_exact, scene):
+    """`operator_matrix` of the lattice sums `sums` (`mean_sums`) as a banded ColumnOperator."""
+    n = rs.n_rows
+    A, c = operator_matrix(rs, sums)
+    rows, cols = np.nonzero(A)
+    K = int(np.max(np.abs(rows - cols))) if rows.size else 0
+    band = np.zeros((n, 2 * K + 1))
+    for o in range(-K, K + 1):
+        i = np.arange(max(0, -o), min(n, n - o))
+        band[i, K + o] = A[i, i + o]
+    return ColumnOperator(x2=rs.x2, band=band, c=c,
+                          wall_bottom=slip.wall_functional(rs.x2, u_exact, "bottom", scene.u_bottom),
+                          wall_top=slip.wall_functional(rs.x2, u_exact, "top", scene.u_top),
+                          lap_bottom=0, lap_top=n - 1)
+
+
+def stationary_problem(rs: "RowSystem", mu: float, gradp: float, scene) -> ColumnProblem:
+    """The rows' stationary state as a column problem for the `steady` integrator: the operator of
+    `mean_sums`, first with the pairs that move together by construction, then once more with the
+    pairs that the stationary solution moves at the same speed (to 1e-12 of its scale)."""
+    u_exact = scene.u_exact(rs.x2)
+    op = mean_operator(rs, mean_sums(rs), u_exact, scene)
+    u = op.solve(gradp / mu - op.c)
+    same_speed = 1e-12 * max(float(np.max(np.abs(u))), 1e-300)
+    op = mean_operator(rs, mean_sums(rs, u, same_speed), u_exact, scene)
+    return ColumnProblem(op, scene.u_initial(rs.x2))
+
+
 def _build(p, kernel, ext, scene):
-    return RowModel(RowSystem(p, kernel, ext, scene), p.mu, scene.gradp, scene)
+    rs = RowSystem(p, kernel, ext, scene)
+    if p.integrator == "steady":
+        return stationary_problem(rs, p.mu, scene.gradp, scene)
+    return RowModel(rs, p.mu, scene.gradp, scene)
+
+
+def _refuse(p, ext) -> str | None:
+    """The kernel's second derivative replaces the lattice sums' weights, which TAKR's Gamma and
+    ADAMI's Shepard average also read as the kernel itself."""
+    if p.laplacian == "kernel" and (ext.renormalise or ext.k_shepard):
+        return (f"laplacian: the kernel form is not available for {ext.name} in the rows model (its "
+                f"{'Gamma' if ext.renormalise else 'Shepard average'} needs the kernel's own sums)")
+    return None
 
 
 register_model(Model("lagrangian", "rows", "rows of a lattice sliding rigidly (exact for v = 0 on the lattice)",
-                     "particles", _build, warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, t_max=1e-3)))
+                     "particles", _build, warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, t_max=1e-3),
+                     options=("wall_offset", "wall_volume", "laplacian"), extra_integrators=("steady",),
+                     refuse=_refuse))
