@@ -178,29 +178,81 @@ reports:
                                          hdx: [2, 4, 8], tol: 1.0e-3}
       "particles_{extension}_h{h}_hdx{hdx}": {scheme: lagrangian, model: particles, extension: *tq_ext,
                                               h: "1/20", hdx: 2, L1: 0.25, tol: 1.0e-3}
-  lagrangian_claims:    # sec. VII's claims (U0M up, ASM about the same, TAK much larger), cause by cause
-    defaults: {extension: [U0M, ASM, TAK], h: ["1/10", "1/15", "1/20", "1/30", "1/40"], hdx: 2}
-    cases:
-      "eulerian_{extension}_h{h}_hdx{hdx}": {label: eulerian, scheme: eulerian, integrator: steady, hdx: "512/15"}
+  # The paper's sec. VII claims (U0M up, ASM about the same, TAK much larger), as a matrix of candidate
+  # causes x slip estimators (docs/reports.md). `label` names what a case stands for in the report
+  # (sphcore.reports.claims.CANDIDATES); every ratio compares one state on both sides: steady candidates
+  # (direct solves; the rows' steady solve is their time mean) against the steady eulerian column,
+  # window candidates (time means from 5 slowest-mode times 1/(pi^2 nu), 0.68 s here, to t_max = 0.96 s
+  # = 7 of them) against the eulerian column over the same window.
+  lagrangian_claims:
+    defaults: {extension: [U0M, ASM, TAK], h: &h_claims ["1/10", "1/15", "1/20", "1/30", "1/40"], hdx: 2}
+    cases: &claims_cases
+      # the references: the eulerian column at the paper's h/dx = 512/15
+      "eulerian_{extension}_h{h}": {label: eulerian, scheme: eulerian, integrator: steady, hdx: "512/15"}
+      "eulerian4_{extension}_h{h}": {label: eulerian_four_rows, scheme: eulerian, integrator: steady, hdx: "512/15",
+                                     wall_layers: 4}
+      "eulerianw_{extension}_h{h}": {label: eulerian_window, scheme: eulerian, hdx: "512/15", window_start: 5,
+                                     t_max: 0.96, tol: 1.0e-12, h: &h_window ["1/10", "1/15"]}
+      # steady candidates: the rows' stationary state (the row model's steady solve)
+      "rows_{extension}_h{h}": {label: lattice, scheme: lagrangian, model: rows, integrator: steady,
+                                extension: [U0M, ASM, TAK, TAKC]}
       "eulerian2_{extension}_h{h}": {label: eulerian_hdx2, scheme: eulerian, integrator: steady}
-      "rows_{extension}_h{h}": {label: lattice, scheme: lagrangian, model: rows, extension: [U0M, ASM, TAK, TAKC]}
-      "rows4_{extension}_h{h}": {label: four_rows, scheme: lagrangian, model: rows, wall_layers: 4}
+      "rows_hdx{hdx}_{extension}_h{h}": {label: hdx_sweep, scheme: lagrangian, model: rows, integrator: steady,
+                                         hdx: [1.3, 1.5, 2.5, 3, 4]}
+      "rows4_{extension}_h{h}": {label: four_rows, scheme: lagrangian, model: rows, integrator: steady, wall_layers: 4}
+      "offset{wall_offset}_{extension}_h{h}": {label: wall_offset, scheme: lagrangian, model: rows, integrator: steady,
+                                               wall_offset: [-0.5, -0.25, 0.25, 0.5]}
+      "volume{wall_volume}_{extension}_h{h}": {label: wall_volume, scheme: lagrangian, model: rows, integrator: steady,
+                                               wall_volume: [0.5, 2]}
+      "kernel_{extension}_h{h}": {label: kernel_laplacian, scheme: lagrangian, model: rows, integrator: steady,
+                                  laplacian: kernel}
+      # window candidates: time means over the window of the references above
+      "rowsw_{extension}_h{h}": {label: lattice_window, scheme: lagrangian, model: rows, window_start: 5, t_max: 0.96,
+                                 tol: 1.0e-12, h: *h_window}
       "rowsdt_{extension}_h{h}": {label: dt_quarter, scheme: lagrangian, model: rows, c_visc: 0.03125,
-                                  c_force: 0.0625, dt_factor: 0.225}
-      "morris_{extension}_h{h}": {label: morris, scheme: lagrangian, model: particles, L1: 0.1, regulariser: 0.01}
-      "jitter0.1_{extension}_h{h}_s{seed}": {label: jitter_0.1, scheme: lagrangian, model: particles, L1: 0.1,
-                                             jitter: 0.1, seed: &seeds [0, 1, 2], t_max: 0.2, tol: 1.0e-12}
-      "jitter0.3_{extension}_h{h}_s{seed}": {label: jitter_0.3, scheme: lagrangian, model: particles, L1: 0.1,
-                                             jitter: 0.3, seed: *seeds, t_max: 0.2, tol: 1.0e-12}
-      "wcsph_{extension}_h{h}": {label: wcsph, scheme: lagrangian, model: wcsph, L1: 0.1}
-      # off the lattice wcsph stops at h = 1/30: a run costs ~h^-4 (particles and steps both ~h^-2), so
-      # h = 1/40 alone would be 70 % of these 90 runs
-      "wcsph_jitter0.1_{extension}_h{h}_s{seed}": {label: wcsph_jitter_0.1, scheme: lagrangian, model: wcsph,
-                                                   h: &h_wcsph ["1/10", "1/15", "1/20", "1/30"], L1: 0.1,
-                                                   jitter: 0.1, seed: *seeds, t_max: 0.2, tol: 1.0e-12}
-      "wcsph_jitter0.3_{extension}_h{h}_s{seed}": {label: wcsph_jitter_0.3, scheme: lagrangian, model: wcsph,
-                                                   h: *h_wcsph, L1: 0.1, jitter: 0.3, seed: *seeds, t_max: 0.2,
-                                                   tol: 1.0e-12}
+                                  c_force: 0.0625, dt_factor: 0.225, window_start: 5, t_max: 0.96, tol: 1.0e-12,
+                                  h: *h_window}
+      "morris_{extension}_h{h}": {label: morris, scheme: lagrangian, model: particles, L1: 0.1, regulariser: 0.01,
+                                  window_start: 5, t_max: 0.96, tol: 1.0e-12, h: *h_window}
+      # disorder: a strip of L1 = 1 (over 3 kernel supports at h = 1/10), 10 seeds; at finer h on demand
+      "jitter0.1_{extension}_h{h}_s{seed}": {label: jitter_0.1, scheme: lagrangian, model: particles, L1: 1.0,
+                                             jitter: 0.1, seed: &seeds [0, 1, 2, 3, 4, 5, 6, 7, 8, 9],
+                                             window_start: 5, t_max: 0.96, tol: 1.0e-12, h: &h_disorder ["1/10"]}
+      "jitter0.3_{extension}_h{h}_s{seed}": {label: jitter_0.3, scheme: lagrangian, model: particles, L1: 1.0,
+                                             jitter: 0.3, seed: *seeds, window_start: 5, t_max: 0.96, tol: 1.0e-12,
+                                             h: *h_disorder}
+      "wcsph_{extension}_h{h}": {label: wcsph, scheme: lagrangian, model: wcsph, L1: 0.1, window_start: 5,
+                                 t_max: 0.96, tol: 1.0e-12, h: *h_window}
+  # The same matrix with the heavy cases too (WCSPH off the lattice, 10 seeds, finer h): not part of
+  # `snakemake -j2 all`; `snakemake -j2 lagrangian_claims_full` (or through profiles/slurm) makes it.
+  lagrangian_claims_full:
+    on_demand: true
+    defaults: {extension: [U0M, ASM, TAK], h: *h_claims, hdx: 2}
+    cases:
+      <<: *claims_cases
+      "eulerianw_{extension}_h{h}": {label: eulerian_window, scheme: eulerian, hdx: "512/15", window_start: 5,
+                                     t_max: 0.96, tol: 1.0e-12, h: &h_full ["1/10", "1/15", "1/20", "1/30"]}
+      "rowsw_{extension}_h{h}": {label: lattice_window, scheme: lagrangian, model: rows, window_start: 5, t_max: 0.96,
+                                 tol: 1.0e-12, h: *h_full}
+      "jitter0.1_{extension}_h{h}_s{seed}": {label: jitter_0.1, scheme: lagrangian, model: particles, L1: 1.0,
+                                             jitter: 0.1, seed: *seeds, window_start: 5, t_max: 0.96, tol: 1.0e-12,
+                                             h: *h_full}
+      "jitter0.3_{extension}_h{h}_s{seed}": {label: jitter_0.3, scheme: lagrangian, model: particles, L1: 1.0,
+                                             jitter: 0.3, seed: *seeds, window_start: 5, t_max: 0.96, tol: 1.0e-12,
+                                             h: *h_full}
+      "wcsph_{extension}_h{h}": {label: wcsph, scheme: lagrangian, model: wcsph, L1: 0.1, window_start: 5,
+                                 t_max: 0.96, tol: 1.0e-12, h: *h_full}
+      "wcsph_jitter0.1_{extension}_h{h}_s{seed}": {label: wcsph_jitter_0.1, scheme: lagrangian, model: wcsph, L1: 1.0,
+                                                   jitter: 0.1, seed: *seeds, window_start: 5, t_max: 0.96,
+                                                   tol: 1.0e-12, h: *h_window}
+      "wcsph_jitter0.3_{extension}_h{h}_s{seed}": {label: wcsph_jitter_0.3, scheme: lagrangian, model: wcsph, L1: 1.0,
+                                                   jitter: 0.3, seed: *seeds, window_start: 5, t_max: 0.96,
+                                                   tol: 1.0e-12, h: *h_window}
+  matched_distance:     # u - u* against the distance from the wall in units of h: no estimator in between
+    defaults: {extension: [U0M, ASM, TAK], h: ["1/20", "1/40"], integrator: steady}
+    cases:
+      "eulerian_{extension}_h{h}": {scheme: eulerian, hdx: "512/15", label: eulerian}
+      "rows_{extension}_h{h}": {scheme: lagrangian, model: rows, hdx: 2, label: lattice}
   convergence_map:      # the paper's conclusion: slip and error as h and dx/h go to zero (steady solves)
     cases:
       "{extension}_h{h}_hdx{hdx}": {scheme: eulerian, integrator: steady, extension: [U0M, ASM, TAK, TAKR, TAKC, ADAMI],

@@ -22,7 +22,7 @@ import signal
 import sys
 
 from . import extensions, integrators, io, kernels, schemes
-from .params import DENSITY, LONG_RUN_S, SCENES, ParameterError, RunParams, check_resources, parse_number
+from .params import DENSITY, LAPLACIANS, LONG_RUN_S, SCENES, ParameterError, RunParams, check_resources, parse_number
 
 
 class UsageError(Exception):
@@ -93,6 +93,14 @@ RUN_OPTIONS = (
     ("--density", "density", dict(metavar="|".join(DENSITY), help="wcsph: density by the continuity equation "
                                                                   "or by summation")),
     ("--cfl", "cfl", dict(type=_number, help="wcsph: dt <= cfl h/(c0 + max |u|)")),
+    ("--window-start", "window_start", dict(type=_number, help="time-average slips and errors from t = W/(pi^2 "
+                                                               "nu), W slowest-mode time constants, to the end")),
+    ("--wall-offset", "wall_offset", dict(type=_number, help="fixed wall rows this fraction of dx further from "
+                                                             "the fluid than the mirror line (-0.5: on the wall)")),
+    ("--wall-volume", "wall_volume", dict(type=_number, help="a fixed wall point's volume over a fluid "
+                                                             "particle's")),
+    ("--laplacian", "laplacian", dict(metavar="|".join(LAPLACIANS), help="viscous operator: Morris's eq. (3) or "
+                                                                          "the kernel's second derivative")),
 )
 FLAGS = {field: flag for flag, field, _ in RUN_OPTIONS} | {"out": "--out"}
 

@@ -235,6 +235,7 @@ class Product:
     outputs: dict
     options: dict
     code: tuple = ("post",)  # whose code hash reruns it
+    on_demand: bool = False  # not part of `snakemake all`: made by its own rule (`snakemake -j2 NAME`)
 
     @property
     def caption(self) -> str:
@@ -336,8 +337,8 @@ class Plan:
         return out
 
     # products -----------------------------------------------------------------------
-    def _product(self, name, kind, inputs, outputs, options, code=("post",)):
-        self.products[name] = Product(name, kind, sorted(set(inputs)), outputs, options, code)
+    def _product(self, name, kind, inputs, outputs, options, code=("post",), on_demand=False):
+        self.products[name] = Product(name, kind, sorted(set(inputs)), outputs, options, code, on_demand)
 
     def _figures(self):
         for name, entry in self.config["figures"].items():
@@ -410,12 +411,14 @@ class Plan:
             cases = self.case_runs(name, entry["cases"], defaults, f"reports.{name}")
             self._product(name, "report", [p for p, _ in cases], self._report_outputs(name),
                           {"cases": {p: meta for p, meta in cases}, **entry.get("options", {})},
-                          code=("post", "report"))
+                          code=("post", "report"), on_demand=entry.get("on_demand", False))
         # every grid run, and the runs off the lattice of the comparing reports (their seeds averaged;
-        # not the hard cases of a list such as stability, each its own odd configuration)
+        # not the hard cases of a list such as stability, each its own odd configuration, nor the
+        # runs of the reports made on demand)
         hard_cases = {p for name in CASE_LISTS if name in self.products for p in self.products[name].inputs}
+        in_all = {p for pr in self.products.values() if not pr.on_demand for p in pr.inputs}
         runs = [p for scheme in self.grid.values() for p in scheme] + [
-            p for p, r in self.runs.items() if r.jitter > 0 and p not in hard_cases]
+            p for p, r in self.runs.items() if r.jitter > 0 and p not in hard_cases and p in in_all]
         self._product("speed_vs_error", "report", runs, self._report_outputs("speed_vs_error"), {},
                       code=("post", "report"))
 
@@ -431,8 +434,11 @@ class Plan:
         return shlex.join(cli.argv(self.runs[path]) + [f"--out={path}"])
 
     def outputs(self) -> list[str]:
-        """Every file `snakemake all` makes: the runs and every product's outputs."""
-        return sorted(set(self.runs) | {f for pr in self.products.values() for f in pr.outputs.values()})
+        """Every file `snakemake all` makes: the grid runs and every product's outputs and runs, but
+        those of the products made on demand (and the runs only they read)."""
+        made = [pr for pr in self.products.values() if not pr.on_demand]
+        runs = {p for scheme in self.grid.values() for p in scheme} | {p for pr in made for p in pr.inputs}
+        return sorted(runs | {f for pr in made for f in pr.outputs.values()})
 
     @staticmethod
     def report_outputs(product: Product, report) -> dict:

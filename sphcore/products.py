@@ -64,6 +64,7 @@ def _reports() -> dict:
 
     return {"speed_vs_error": speed.make, "stability": stability.make, "startup": scenes.make_startup,
             "couette": scenes.make_couette, "tak_question": tak.make, "lagrangian_claims": claims.make,
+            "lagrangian_claims_full": claims.make, "matched_distance": claims.make_profiles,
             "convergence_map": convergence.make, "continuous_tak": singular.make}
 
 

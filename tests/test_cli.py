@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from sphcore import cli, io
+from sphcore import RunParams, cli, io
 
 GOOD = ["--scheme", "continuous", "--extension", "ASM", "--h", "1/20", "--hdx", "20"]
 
@@ -173,3 +173,15 @@ def test_a_system_error_of_another_cause_is_not_hidden(monkeypatch):
     monkeypatch.setattr(cli, "_main", lambda argv: (_ for _ in ()).throw(SystemError("a real bug")))
     with pytest.raises(SystemError, match="a real bug"):
         cli.main(["inspect", "x.nc"])
+
+
+def test_every_run_parameter_has_an_option_and_survives_the_round_trip():
+    """argv() writes the pipeline's command lines: a RunParams field without an option would be lost
+    silently (the run made with its default)."""
+    import dataclasses
+
+    assert set(cli.FLAGS) - {"out"} == {f.name for f in dataclasses.fields(RunParams)}
+    p = RunParams(scheme="eulerian", extension="TAK", h=1 / 20, hdx=4, window_start=5.0, wall_offset=-0.25,
+                  wall_volume=1.5, laplacian="kernel", t_max=0.9, tol=1e-9)
+    args = cli._run_parser().parse_args(cli._glue_negative_values([*cli.argv(p), "--out=x.nc"]))
+    assert RunParams(**{k: v for k, v in vars(args).items() if k != "out"}) == p

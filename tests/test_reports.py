@@ -4,7 +4,9 @@ import pytest
 
 import sphcore
 from sphcore import RunParams, io, plots
-from sphcore.reports import scenes, speed, stability, tak
+import pandas as pd
+
+from sphcore.reports import claims, scenes, speed, stability, tak
 
 
 def test_pareto_front_keeps_only_undominated_points():
@@ -130,3 +132,84 @@ def test_speed_vs_error_averages_the_seeds_of_a_run_off_the_lattice(tmp_path):
     assert table.slip_err.iloc[0] == pytest.approx(np.mean([abs(float(r["slip"])) for r in runs]))
     assert table.slip_err_std.iloc[0] == pytest.approx(np.std([abs(float(r["slip"])) for r in runs], ddof=1))
     assert table.slip_err_std.iloc[0] > 0
+
+
+# -- the sec. VII claims matrix ------------------------------------------------------------------
+
+def _claims_table(factors: dict, seeds=None):
+    """A synthetic slips table: the reference 'eulerian' (steady) and 'eulerian_window' (window), and
+    candidates whose slip_<e> is the reference's times factors[label][ext] at every estimator."""
+    rows = []
+    for h in (0.1, 0.05):
+        for ext in ("U0M", "ASM", "TAK", "TAKC"):
+            for label, state in (("eulerian", "steady"), ("eulerian_window", "window")):
+                rows.append({"label": label, "extension": ext, "h": h, "state": state, "seed": 0, "jitter": 0.0,
+                             "L1": 1.0, "hdx_requested": 512 / 15, "wall_offset": 0.0, "wall_volume": 1.0,
+                             **{e: h * h for e in claims.ESTIMATORS}})
+            for label, by_ext in factors.items():
+                state = "window" if label in ("lattice_window", "jitter_0.1") else "steady"
+                for seed in (seeds or {}).get(label, [0]):
+                    noise = 0.01 * (seed - 4.5) if seeds and label in seeds else 0.0
+                    rows.append({"label": label, "extension": ext, "h": h, "state": state, "seed": seed,
+                                 "jitter": 0.1 if seeds else 0.0, "L1": 1.0, "hdx_requested": 2.0,
+                                 "wall_offset": 0.0, "wall_volume": 1.0,
+                                 **{e: h * h * (by_ext.get(ext, 1.0) + noise) for e in claims.ESTIMATORS}})
+    return pd.DataFrame(rows)
+
+
+def test_the_claims_matrix_finds_the_pattern_where_the_ratios_make_it():
+    table = _claims_table({"lattice": {"U0M": 1.2, "ASM": 1.02, "TAK": 30.0, "TAKC": 2.0},
+                           "eulerian_hdx2": {"U0M": 1.0, "ASM": 0.8, "TAK": 30.0}})
+    ratios = claims.ratios_table(table)
+    mat = claims.matrix(ratios)
+    setting = mat[mat.candidate == "the paper's setting: rows, h/dx = 2"]
+    assert len(setting) == len(claims.ESTIMATORS) and setting.pattern.all()
+    assert setting.median_TAK.iloc[0] == pytest.approx(30.0)
+    assert not mat[mat.candidate == "the eulerian column at h/dx = 2"].pattern.any()
+    takc = mat[mat.candidate == "TAKC (the clamp) for TAK"]
+    assert takc.median_TAK.iloc[0] == pytest.approx(2.0) and not takc.pattern.any()
+    lines = claims.findings(mat)
+    assert "The whole pattern appears for 8 of" in lines[0]
+
+
+def test_disorder_is_judged_by_the_interval_of_its_seeds_against_the_lattice_in_the_same_state():
+    """Ten seeds spread by +-0.045 around a factor 1.0 (interval ~+-0.02) against the lattice over the
+    same window: a lattice ratio of 1.0 lies inside (no change), one of 1.1 lies outside (a change)."""
+    seeds = {"jitter_0.1": list(range(10))}
+    for lattice, changed in ((1.0, 0), (1.1, 1)):
+        table = _claims_table({"lattice_window": {"U0M": lattice, "ASM": lattice, "TAK": lattice},
+                               "jitter_0.1": {"U0M": 1.0, "ASM": 1.0, "TAK": 1.0}}, seeds)
+        changes = claims.disorder_changes(claims.ratios_table(table))
+        assert len(changes) == 2 * 3 * len(claims.ESTIMATORS)
+        assert (changes.seeds == 10).all() and (changes.changed == changed).all()
+        low, high = changes.ratio_low.iloc[0], changes.ratio_high.iloc[0]
+        assert low < 1.0 < high and high - low == pytest.approx(2 * 2.262 * np.std(np.arange(10) * 0.01, ddof=1)
+                                                                  / np.sqrt(10), rel=1e-3)
+
+
+def test_a_candidate_is_never_set_against_a_reference_in_another_state():
+    table = _claims_table({"lattice": {"U0M": 1.2}})
+    table.loc[table.label == "eulerian", "state"] = "stop_rule"  # the steady reference is gone
+    assert claims.ratios_table(table).empty
+
+
+def test_the_matched_distance_view_needs_no_estimator(tmp_path):
+    """Steady rows (h/dx = 2) against the steady eulerian column (512/15) at h = 1/20, gradP = -3, mu = 1.3:
+    at the same distance from the wall the rows' deviation u - u* lies a little above the column's, by
+    2 to 25 %, for U0M, ASM and TAK alike (the linear extrapolation makes TAK's ~100 times larger)."""
+    paths, labels = [], {}
+    for ext in ("U0M", "ASM", "TAK"):
+        for scheme, hdx, label, extra in (("eulerian", 512 / 15, "eulerian", {}), ("lagrangian", 2, "lattice",
+                                                                                   {"model": "rows"})):
+            p = RunParams(scheme=scheme, extension=ext, h=1 / 20, hdx=hdx, integrator="steady", gradp=-3.0, mu=1.3,
+                          **extra)
+            path = str(io.write(sphcore.run(p), tmp_path / f"{label}_{ext}.nc"))
+            paths.append(path)
+            labels[path] = label
+    table, profiles = claims.matched_distance_table([(p, io.read(p)) for p in paths], labels)
+    assert set(table.extension) == {"U0M", "ASM", "TAK"}
+    assert table.d_over_h.min() == pytest.approx(0.25) and table.d_over_h.max() < 3.0
+    for ext in ("U0M", "ASM", "TAK"):
+        ratio = table[table.extension == ext].ratio.to_numpy()
+        assert np.all((1.02 < ratio) & (ratio < 1.25)), (ext, ratio)
+    plots.save(claims.plot_matched_distance(profiles), tmp_path / "m.pdf", tmp_path / "m.png")

@@ -265,3 +265,26 @@ def test_rows_converge_like_the_particle_solver():
     assert r.stop_reason == "converged"
     eulerian = sphcore.run(p.replace(scheme="eulerian"))
     assert r.slip == pytest.approx(eulerian.slip, rel=0.1)
+
+
+def test_the_rows_fluctuate_because_lattice_terms_cross_the_cutoff():
+    """The fluctuation of a row run's slip is the cutoff's: e^-R^2 per term that crosses it, so a
+    support of 5h (e^-25) instead of 3h (e^-9) leaves it smaller by orders of magnitude
+    (h = 1/10, ASM, window from 20 slowest-mode times, past the transient, to 4 s: 1.3e-5 against
+    2.6e-12 m/s)."""
+    p = RunParams(scheme="lagrangian", model="rows", extension="ASM", h=1 / 10, hdx=2, tol=1e-12, t_max=4.0,
+                  window_start=20.0)
+    narrow, wide = sphcore.run(p), sphcore.run(p.replace(support=5.0))
+    assert narrow.slip_std > 1e-6 and wide.slip_std < 1e-5 * narrow.slip_std
+
+
+def test_a_window_after_five_time_constants_holds_the_stationary_slip():
+    """Started from u*, U0M's slip (the slowest to settle) is within 1e-3 of the steady rows' over a
+    window from 5 to 6 slowest-mode times (h = 1/20); its drift in the window is of the same order."""
+    p = RunParams(scheme="lagrangian", model="rows", extension="U0M", h=1 / 20, hdx=2)
+    tau = p.rho / (np.pi ** 2 * p.mu)
+    window = sphcore.run(p.replace(tol=1e-12, t_max=6 * tau, window_start=5.0))
+    steady = sphcore.run(p.replace(integrator="steady"))
+    assert abs(window.slips["bulk"] / steady.slips["bulk"] - 1) < 1e-3
+    assert abs(window.slip / steady.slip - 1) < 1e-3
+    assert abs(window.slip_drift) < 1e-3 * abs(steady.slips["bulk"])

@@ -174,3 +174,14 @@ def test_every_estimator_of_a_run_file_is_exact_on_its_initial_profile(scheme, m
     for name in slip.ESTIMATORS:
         assert float(ds[f"slip_{name}"]) == pytest.approx(r.slips[name], abs=0, rel=0)
         assert ds[f"slip_{name}"].attrs["units"] == "m/s" and name in ds[f"slip_{name}"].attrs["long_name"]
+
+
+@pytest.mark.parametrize("hdx", [2.0, float(Fraction(512, 15))])
+def test_asm_and_tak_have_one_bulk_slip_and_differ_in_the_wall_layer(hdx):
+    """Both extensions are exact on a line through U_B, so the bulk sees the same effective slip
+    (to 1e-3 at h = 1/20, steady eulerian column); next to the wall their deviations differ, which the
+    near-wall estimators read (linear: by a factor of 2.5 at h/dx = 2, 300 at 512/15)."""
+    p = RunParams(scheme="eulerian", extension="ASM", h=1 / 20, hdx=hdx, integrator="steady")
+    asm, tak = sphcore.run(p), sphcore.run(p.replace(extension="TAK", integrator="steady"))
+    assert tak.slips["bulk"] == pytest.approx(asm.slips["bulk"], rel=1e-3)
+    assert asm.slips["linear"] > 2 * tak.slips["linear"] > 0

@@ -325,3 +325,80 @@ def make(paths, outputs, options) -> None:
                         "at every h)", note="\n".join(note), md_table=mat,
                         md_formats={f"median_{e}": ".4g" for e in EXTENSIONS}, lead="\n".join(lead))
     plots.save(plot_matrix(mat), outputs["pdf"], outputs["png"])
+
+
+# -- the matched-distance view ------------------------------------------------------------------
+
+def matched_distance_table(datasets, labels: dict) -> pd.DataFrame:
+    """u - u* against the distance from the wall in units of h, both walls averaged: one row per layer
+    of every lagrangian run, beside the eulerian run of the same extension and h interpolated to the
+    same distance (the eulerian column at 512/15 resolves the wall layer; no estimator in between)."""
+    profiles = {}
+    for path, ds in datasets:
+        e = ds["u"].values[-1] - ds["u_exact"].values
+        m = e.size // 2  # the layers are symmetric about the centre: layer j and N-1-j are d apart from a wall
+        d, dev = ds["x2"].values[:m], 0.5 * (e[:m] + e[::-1][:m])
+        h = float(ds.attrs["h"])
+        profiles[(labels[path], ds.attrs["extension"], h)] = (d / h, dev, float(ds.attrs["hdx_requested"]))
+    rows = []
+    for (label, ext, h), (d, dev, hdx) in profiles.items():
+        if label == "eulerian" or ("eulerian", ext, h) not in profiles:
+            continue
+        d_e, dev_e, hdx_e = profiles[("eulerian", ext, h)]
+        for x, v in zip(d, dev):
+            if x > 3.0:
+                break
+            fine = float(np.interp(x, d_e, dev_e))
+            rows.append({"extension": ext, "h": h, "h_label": selection.fraction_label(h), "hdx_lagrangian": hdx,
+                         "hdx_eulerian": hdx_e, "d_over_h": x, "dev_lagrangian": v, "dev_eulerian": fine,
+                         "ratio": v / fine if fine else math.nan})
+    return pd.DataFrame(rows), profiles
+
+
+def plot_matched_distance(profiles: dict):
+    """u - u* against d/h from the wall, per extension: the lagrangian rows at h/dx = 2 (markers) beside
+    the eulerian column at 512/15 (lines), one colour per h; ticks: the two layers the linear estimator
+    reads at each h/dx; shaded: the bulk, where slip_bulk reads."""
+    plt = plots.pyplot()
+    fig, axes = plt.subplots(1, len(EXTENSIONS), figsize=(13, 4.2))
+    hs = sorted({h for _, _, h in profiles}, reverse=True)
+    colors = plots._h_colors(hs)
+    for ax, ext in zip(axes, EXTENSIONS):
+        ax.axvspan(slip.BULK_FROM, 3.0, color="0.9", zorder=0, label="bulk (slip_bulk reads here)")
+        for (label, e, h), (d, dev, hdx) in sorted(profiles.items()):
+            if e != ext:
+                continue
+            keep = d <= 3.0
+            name = f"{label}, h/dx = {selection.fraction_label(hdx, 100)}, h = {selection.fraction_label(h)}"
+            if label == "eulerian":
+                ax.plot(d[keep], dev[keep], "-", color=plots._color(colors, h), lw=1.2, label=name)
+            else:
+                ax.plot(d[keep], dev[keep], "o", color=plots._color(colors, h), ms=5, mfc="none", label=name)
+                for x in d[:2]:  # where the linear estimator reads at this h/dx
+                    ax.axvline(x, color=plots._color(colors, h), lw=0.6, ls=":")
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_xlim(0.0, 3.0)
+        ax.set_title(ext, fontsize=10)
+        ax.set_xlabel("distance from the wall d/h")
+    axes[0].set_ylabel("u - u* (m/s), both walls averaged")
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=3, fontsize=8)
+    fig.suptitle("The stationary deviation next to the wall at matched distance: lagrangian rows (h/dx = 2) "
+                 "beside the eulerian column (h/dx = 512/15); dotted: the layers the linear estimator reads",
+                 fontsize=10)
+    return fig
+
+
+def make_profiles(paths, outputs, options) -> None:
+    from .. import io
+
+    labels = {p: meta["label"] for p, meta in options["cases"].items()}
+    table, profiles = matched_distance_table([(p, io.read(p)) for p in paths], labels)
+    summary = table.pivot_table(index=["extension", "h_label"], columns="d_over_h", values="ratio", sort=False)
+    summary.columns = [f"d/h = {c:g}" for c in summary.columns]
+    writing.write_table(table, outputs["csv"], outputs["md"], "u - u* at matched distance from the wall: lagrangian "
+                        "rows (h/dx = 2) over the eulerian column (h/dx = 512/15) interpolated to the same distance",
+                        note="Steady state on both sides, both walls averaged; the lagrangian layers within 3h of "
+                        "the wall (the CSV has both deviations).", md_table=summary.reset_index(),
+                        md_formats={c: ".4g" for c in summary.columns})
+    plots.save(plot_matched_distance(profiles), outputs["pdf"], outputs["png"])

@@ -116,6 +116,7 @@ $defs:
         properties:
           stability_bound: {type: boolean}
       options: {type: object, description: "options of the report's table and figure"}
+      on_demand: {type: boolean, default: false, description: "true: not made by `snakemake all`, by its own rule only"}
       cases:
         type: object
         minProperties: 1
