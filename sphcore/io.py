@@ -547,6 +547,8 @@ def _profiles(scans, coords):
 
     data = {"t": (("run", "snapshot"), stacked("t", n_snap)), "t_wall": (("run", "sample"), stacked("t_wall", n_wall)),
             "u_exact": (("run", "x2"), np.stack([s["arrays"]["u_exact"] for s in scans]))}
+    if all("u_mean" in s["arrays"] for s in scans):  # time-window runs
+        data["u_mean"] = (("run", "x2"), np.stack([s["arrays"]["u_mean"] for s in scans]))
     for name in PROFILES:
         if all(name in s["arrays"] for s in scans):
             data[name] = (("run", "snapshot", "x2"), stacked(name, n_snap))

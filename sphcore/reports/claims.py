@@ -265,7 +265,9 @@ def plot_matrix(mat: pd.DataFrame):
                     values[i, j] = grid[(c, e)][f"median_{ext}"]
         with np.errstate(invalid="ignore", divide="ignore"):
             shown = np.log10(np.where(values > 0, values, np.nan))
-        image = ax.imshow(shown, cmap="RdBu_r", norm=norm, aspect="auto")
+        cmap = plt.get_cmap("RdBu_r").copy()
+        cmap.set_bad("0.7")  # R <= 0: the two sides slip in opposite directions
+        image = ax.imshow(shown, cmap=cmap, norm=norm, aspect="auto")
         for i, c in enumerate(cands):
             for j, e in enumerate(ests):
                 if (c, e) not in grid:
@@ -289,8 +291,10 @@ def plot_matrix(mat: pd.DataFrame):
     axes[3].set_xticks(range(len(ests)), ests, rotation=45, ha="right", fontsize=8)
     states = {c: s for c, s in zip(mat.candidate, mat.state)}
     axes[0].set_yticks(range(len(cands)), [f"{c}  [{states[c]}]" for c in cands], fontsize=8)
-    cbar = fig.colorbar(image, ax=axes[:3], location="bottom", shrink=0.5, pad=0.16, aspect=40)
-    cbar.set_label("log10 R, R = median over h of slip lagrangian / slip reference (same estimator, same state)")
+    cbar = fig.colorbar(image, ax=axes[:3], location="bottom", shrink=0.5, pad=0.9 / (0.36 * len(cands) + 2.6),
+                        aspect=40)
+    cbar.set_label("log10 R, R = median over h of slip lagrangian / slip reference (same estimator, same state); "
+                   "grey: R <= 0")
     fig.suptitle("The paper's sec. VII claims: candidate causes x slip estimators (frame: the claim holds)",
                  fontsize=11)
     return fig
