@@ -25,14 +25,18 @@ HEAD = 11  # steps 0..10 always kept
 TAIL = 1024  # decimated buffer length (series <= HEAD + TAIL + 1 points)
 
 #: everything observe() writes: wall series (head, tail, last; counters = [n_tail, stride]),
-#: snapshots (snaps[0..2] = u, lap, u_std of the layers at snap_steps) and the wall functionals
+#: snapshots (snaps[0..2] = u, lap, u_std of the layers at snap_steps), the wall functionals
 #: (wall_idx, wall_w, wall_off: u_wall[side] = wall_w . u[wall_idx] + wall_off; lap_idx: the
-#: layer whose mu <Lap u> is the wall's)
-Record = collections.namedtuple("Record", "head tail last counters snap_steps snaps wall_idx wall_w wall_off lap_idx")
+#: layer whose mu <Lap u> is the wall's) and the time window (window_steps = [first step, first
+#: step of its second half], -1: no window; window_sum[half] = sum of the layer velocities over
+#: the half's steps, window_count[half] their number)
+Record = collections.namedtuple("Record", "head tail last counters snap_steps snaps wall_idx wall_w wall_off lap_idx "
+                                "window_steps window_sum window_count")
 
 
-def make_record(walls, lap_idx, n_layers: int, snap_steps) -> Record:
-    """A Record for layers of size n_layers; walls = (bottom, top) functionals (idx, w, offset)."""
+def make_record(walls, lap_idx, n_layers: int, snap_steps, window_steps=(-1, -1)) -> Record:
+    """A Record for layers of size n_layers; walls = (bottom, top) functionals (idx, w, offset);
+    window_steps = (first step of the time window, first step of its second half) or (-1, -1)."""
     width = max(len(w[0]) for w in walls)
     wall_idx = np.zeros((2, width), np.int64)
     wall_w = np.zeros((2, width))
@@ -42,7 +46,8 @@ def make_record(walls, lap_idx, n_layers: int, snap_steps) -> Record:
     steps = np.asarray(snap_steps, np.int64)
     return Record(np.zeros((HEAD, 5)), np.zeros((TAIL, 5)), np.zeros(5), np.array([0, 1], np.int64), steps,
                   np.zeros((3, steps.size, n_layers)), wall_idx, wall_w,
-                  np.array([w[2] for w in walls], dtype=float), np.asarray(lap_idx, np.int64))
+                  np.array([w[2] for w in walls], dtype=float), np.asarray(lap_idx, np.int64),
+                  np.asarray(window_steps, np.int64), np.zeros((2, n_layers)), np.zeros(2, np.int64))
 
 
 @numba.njit(cache=True)
@@ -81,6 +86,10 @@ def observe(rec, k, t, u, lap, u_std, residual, tol, max_steps):
         rec.last[1 + 2 * side] = uw
         rec.last[2 + 2 * side] = lap[rec.lap_idx[side]]
     _store(k, rec.last, rec.head, rec.tail, rec.counters)
+    if 0 <= rec.window_steps[0] <= k:
+        half = 1 if k >= rec.window_steps[1] else 0
+        rec.window_sum[half] += u
+        rec.window_count[half] += 1
     for s in range(rec.snap_steps.shape[0]):
         if rec.snap_steps[s] == k:
             rec.snaps[0, s] = u

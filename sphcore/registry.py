@@ -36,6 +36,11 @@ class Model:
     build: Callable
     warm_up_case: dict  # RunParams fields of a tiny run that compiles every loop of the model
     options: tuple = ()  # RunParams fields beyond the common ones that the model honours (jitter, ...)
+    #: integrators of another problem kind the model can also build for (rows: `steady`, whose
+    #: build returns a column problem)
+    extra_integrators: tuple = ()
+    #: (RunParams, Extension) -> why the model cannot run them (one line naming the parameter), or None
+    refuse: Callable | None = None
     estimate: Callable | None = None
     check: Callable | None = None
 
@@ -104,8 +109,9 @@ def models_with(option: str) -> list:
 
 
 def integrators_for(model: Model) -> tuple:
-    """The names of the integrators that advance the problems of this model's kind."""
-    return tuple(name for name, integ in INTEGRATORS.items() if integ.problem == model.kind)
+    """The names of the integrators that advance the problems of this model's kind, and its extra ones."""
+    return tuple(name for name, integ in INTEGRATORS.items() if integ.problem == model.kind) + \
+        tuple(model.extra_integrators)
 
 
 def undefined(scheme: Scheme, ext, integrator) -> str | None:
