@@ -134,6 +134,7 @@ and at the snapshot steps the layer-binned profile and slip (see
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import os
@@ -147,6 +148,12 @@ from fractions import Fraction
 def number(text: str) -> float:
     """A float written as a decimal or a fraction ('1/60')."""
     return float(Fraction(text)) if "/" in text else float(text)
+
+
+#: Application's --nnps names of PySPH 1.0b2's CPU neighbour searches
+NNPS_NAMES = {"ll": "LinkedListNNPS", "box": "BoxSortNNPS", "sh": "SpatialHashNNPS", "esh": "ExtendedSpatialHashNNPS",
+              "ci": "CellIndexingNNPS", "sfc": "ZOrderNNPS", "strat_hash": "StratifiedHashNNPS",
+              "strat_sfc": "StratifiedSFCNNPS", "tree": "OctreeNNPS", "comp_tree": "CompressedOctreeNNPS"}
 
 
 def parse_args(argv=None):
@@ -177,7 +184,15 @@ def parse_args(argv=None):
     ap.add_argument("--integrator", choices=["kdk", "leapfrog", "adami-verlet"], default="kdk")
     ap.add_argument("--dt", type=number, default=None, help="override the time step")
     ap.add_argument("--n-layers", type=number, default=None,
-                    help="periodic ghost layers in units of radius_scale h (default 2; 3 with summation)")
+                    help="periodic ghost layers in units of radius_scale h (default: as deep as the scene needs, "
+                         "1 for viscous, 2 for wcsph, 3 with summation density)")
+    ap.add_argument("--nnps", choices=sorted(NNPS_NAMES), default="ll",
+                    help="PySPH's neighbour search, named as Application's --nnps (default ll: LinkedListNNPS)")
+    ap.add_argument("--no-fixed-h", action="store_true",
+                    help="let the NNPS recompute h_max at every update (h is constant here: fixed_h=True by default)")
+    ap.add_argument("--props", choices=["minimal", "all"], default="minimal",
+                    help="minimal: only the particle properties the equations and the step read or write; "
+                         "all: also this script's former 19 extra properties (copied into every ghost)")
     ap.add_argument("--cache-nnps", action="store_true", help="PySPH neighbour caching (default off, as PySPH)")
     ap.add_argument("--omp-schedule", default="dynamic,64", help="as PySPH's Application default")
     ap.add_argument("--check", action="store_true",
@@ -201,7 +216,8 @@ except ImportError as exc:  # one line, then out
 try:
     from compyle.config import get_config
     from pysph.base.kernels import Gaussian
-    from pysph.base.nnps import DomainManager, LinkedListNNPS
+    from pysph.base import nnps as pysph_nnps
+    from pysph.base.nnps import DomainManager
     from pysph.base.nnps_base import get_number_of_threads, set_number_of_threads
     from pysph.base.utils import get_particle_array
     from pysph.solver.solver import Solver
@@ -314,8 +330,37 @@ class KDKStep(IntegratorStep):
 #: evaluations per step of each integrator's one_timestep (checked against the count)
 INTEGRATORS = {"kdk": (EPECIntegrator, None, 2), "leapfrog": (LeapFrogIntegrator, LeapFrogStep, 1),
                "adami-verlet": (PECIntegrator, AdamiVerletStep, 1)}
+#: ``--props all``: the properties this script used to add to the fluid (copied into every ghost)
 EXTRA_PROPS = ["arho", "cs", "V", "auhat", "avhat", "awhat", "ax", "ay", "az", "e", "ae", "vmag2",
                "x0", "y0", "z0", "u0", "v0", "w0", "rho0"]
+#: what get_particle_array gives every array
+DEFAULT_PROPS = {"x", "y", "z", "u", "v", "w", "m", "h", "rho", "p", "au", "av", "aw", "gid", "pid", "tag"}
+EQUATION_METHODS = ("initialize", "initialize_pair", "loop", "loop_all", "post_loop", "reduce")
+
+
+def needed_props(groups, step_cls) -> dict:
+    """The properties each array needs beyond DEFAULT_PROPS: every d_<name> and s_<name> argument of
+    the equations' methods (for their dest, resp. their sources) and of the integrator step's
+    methods (for the fluid), which is what PySPH's compiler requires to exist."""
+    need = {"fluid": set(), "wall": set()}
+
+    def args(method):
+        return list(inspect.signature(method).parameters) if method is not None else []
+
+    for group in groups:
+        for eq in group.equations:
+            for name in EQUATION_METHODS:
+                for arg in args(getattr(eq, name, None)):
+                    if arg.startswith("d_") and arg != "d_idx":
+                        need[eq.dest].add(arg[2:])
+                    elif arg.startswith("s_") and arg != "s_idx":
+                        for src in eq.sources or ():
+                            need[src].add(arg[2:])
+    for name in ("initialize", "stage1", "stage2", "stage3"):
+        for arg in args(getattr(step_cls, name, None)):
+            if arg.startswith("d_") and arg != "d_idx":
+                need["fluid"].add(arg[2:])
+    return {k: sorted(v - DEFAULT_PROPS) for k, v in need.items()}
 
 
 class Scene:
@@ -345,23 +390,26 @@ class Scene:
     def u_exact(self, y):
         return -self.a.gradp / (2.0 * self.a.mu) * y * (1.0 - y)
 
-    def arrays(self):
+    def arrays(self, props: dict):
+        """The fluid and wall arrays with the extra properties `props` (per array name)."""
         dx, h = self.dx, self.h
         i, j = np.meshgrid(np.arange(self.M1), np.arange(self.N), indexing="xy")
         xf, yf = ((i + 0.5) * dx).ravel(), ((j + 0.5) * dx).ravel()
         fluid = get_particle_array(name="fluid", x=xf, y=yf, u=self.u_exact(yf), v=0.0 * yf,
                                    m=np.full(xf.size, self.mass), h=np.full(xf.size, h),
-                                   rho=np.full(xf.size, self.rho0), additional_props=EXTRA_PROPS)
+                                   rho=np.full(xf.size, self.rho0), additional_props=props["fluid"])
         i, k = np.meshgrid(np.arange(self.M1), np.arange(self.n_w), indexing="xy")
         depth = ((k + 0.5) * dx).ravel()
         xw = np.tile(((i + 0.5) * dx).ravel(), 2)
         yw = np.concatenate([-depth, 1.0 + depth])
         wall = get_particle_array(name="wall", x=xw, y=yw, u=0.0 * xw, v=0.0 * xw,
                                   m=np.full(xw.size, self.mass), h=np.full(xw.size, h),
-                                  rho=np.full(xw.size, self.rho0), additional_props=["wij", "V", "cs"])
-        fluid.V[:] = self.rho0 / self.mass  # inverse volume, recomputed by the wcsph equations
-        wall.V[:] = self.rho0 / self.mass
-        fluid.cs[:] = self.c0
+                                  rho=np.full(xw.size, self.rho0), additional_props=props["wall"])
+        for pa in (fluid, wall):
+            if "V" in pa.properties:
+                pa.V[:] = self.rho0 / self.mass  # inverse volume, recomputed by the wcsph equations
+        if "cs" in fluid.properties:
+            fluid.cs[:] = self.c0
         return fluid, wall
 
 
@@ -659,26 +707,39 @@ def build(a):
         cfg.use_openmp = False
         set_number_of_threads(1)
     sc = Scene(a)
-    fluid, wall = sc.arrays()
-    arrays = [fluid, wall]
     kernel = TruncatedGaussian(dim=2)
     groups = equations(sc)
     integrator, step_cls, n_eval_expected = make_integrator(sc)
-    n_layers = a.n_layers if a.n_layers is not None else (3.0 if a.density == "summation"
-                                                          and a.scene == "wcsph" else 2.0)
+    props = needed_props(groups, step_cls)
+    if a.props == "all":
+        props = {"fluid": sorted(set(props["fluid"]) | set(EXTRA_PROPS)), "wall": sorted(set(props["wall"]) | {"wij", "V", "cs"})}
+    fluid, wall = sc.arrays(props)
+    arrays = [fluid, wall]
+    n_layers = a.n_layers if a.n_layers is not None else default_layers(a)
     domain = DomainManager(xmin=0.0, xmax=sc.period, periodic_in_x=True, n_layers=n_layers)
-    nnps = LinkedListNNPS(dim=2, particles=arrays, radius_scale=kernel.radius_scale, domain=domain,
-                          cache=a.cache_nnps)
+    nnps_cls = getattr(pysph_nnps, NNPS_NAMES[a.nnps])
+    options = {"cache": a.cache_nnps} if a.nnps in ("box",) else {"cache": a.cache_nnps, "fixed_h": not a.no_fixed_h}
+    nnps = nnps_cls(dim=2, particles=arrays, radius_scale=kernel.radius_scale, domain=domain, **options)
     solver = Solver(dim=2, integrator=integrator, kernel=kernel, dt=sc.dt, tf=1e9, adaptive_timestep=False)
     solver.set_parallel_manager(None)  # serial run; Application sets this before setup
     t0 = time.perf_counter()
     solver.setup(particles=arrays, equations=groups, nnps=nnps, kernel=kernel)
     compile_s = time.perf_counter() - t0
-    return cfg, sc, fluid, wall, kernel, groups, integrator, step_cls, n_eval_expected, n_layers, nnps, compile_s
+    return cfg, sc, fluid, wall, kernel, groups, integrator, step_cls, n_eval_expected, n_layers, nnps, compile_s, props
+
+
+def default_layers(a) -> float:
+    """Periodic ghost layers (units of radius_scale h) as deep as the scene needs: 1 for the viscous
+    scene (its only group reads the sources within one support of each real particle); 2 for
+    wcsph, whose real=False groups compute p on the wall ghosts from fluid ghosts a further
+    support away; 3 with summation density (the ghosts' density needs full support too)."""
+    if a.scene == "viscous":
+        return 1.0
+    return 3.0 if a.density == "summation" else 2.0
 
 
 def main(a):
-    cfg, sc, fluid, wall, kernel, groups, integrator, step_cls, n_eval_expected, n_layers, nnps, compile_s = build(a)
+    cfg, sc, fluid, wall, kernel, groups, integrator, step_cls, n_eval_expected, n_layers, nnps, compile_s, props = build(a)
     arrays = [fluid, wall]
     if a.check:
         return check(a, sc, fluid, wall, kernel, integrator)
@@ -748,7 +809,9 @@ def main(a):
                        "step_module": step_cls.__module__,
                        "evaluations_per_step_expected": n_eval_expected,
                        "evaluations_per_step_counted": evals},
-        "nnps": {"class": "LinkedListNNPS", "cache": a.cache_nnps, "domain_n_layers": n_layers},
+        "nnps": {"class": NNPS_NAMES[a.nnps], "cache": a.cache_nnps, "fixed_h": not a.no_fixed_h,
+                 "domain_n_layers": n_layers},
+        "extra_props": props,
         "compile_s": compile_s, "initial_eval_s": initial_eval_s,
         "steps": k, "warmup_steps": a.warmup, "timed_steps": n_timed, "t_end": t, "run_s": run_s,
         "ms_per_step": summary(ms),

@@ -1,6 +1,6 @@
-r"""Jitted loops of the lagrangian particle models (paper sec. VII): cells, kernel tables, pair sums, measurements.
+r"""Jitted loops of the lagrangian particle models (paper sec. VII): cells, Verlet tables, pair sums, measurements.
 
-Data (structure of arrays, re-sorted by cell after every change of positions):
+Data (structure of arrays, re-sorted by cell whenever the neighbour list is rebuilt):
 
 - `Fluid` (x1, x2, u, ids): positions, velocity and lattice id j*M1 + i (row j = id // M1);
 - `Walls` (x1, x2, ub, db, yw, src): positions, wall velocity U_B, depth d_b, wall
@@ -11,20 +11,41 @@ Data (structure of arrays, re-sorted by cell after every change of positions):
   contiguous), x1 periodic with period P. A source in column c seen through the
   periodic image m sits in the "virtual column" c + m nc1; a particle in column
   c1 scans virtual columns c1-K1..c1+K1, K1 = ceil(reach/w1), which reaches every
-  image within the cutoff even when P is narrower than the kernel. In virtual
-  column c1 + o it scans the cell rows that hold the x2 within the cutoff at the
+  image within `reach` even when P is narrower than the kernel. In virtual
+  column c1 + o it scans the cell rows that hold the x2 within reach at the
   column's x1 distance d_o: |x2 - x2_a| <= sqrt(reach^2 - d_o^2) (`column_span`), so
   the candidates of the 2 K1 + 1 contiguous column spans fit the disc (cells are
-  narrow in x2, `particles.CELL_SPLIT`).
-- `Table` (offs, span, w, gsum, cnt): the kernel values of one set of positions,
-  targets against sources sorted by cell. Target i's candidates are the sources of
-  its 2 K1 + 1 column spans span[i] (first, end, virtual column), in scan order, at
-  slots offs[i] .. offs[i+1] of w; w is the pair weight (0 beyond the cutoff, so
-  every loop over a table stays branch-free and contiguous: no index array),
-  gsum_i = sum of e_ib, cnt_i = sources within the cutoff.
-  The two evaluations of a leap-frog step see the same positions (only u changes),
-  so the tables are built once per step (`particles.Neighbours.refresh`) and each
-  evaluation is a weighted sum over them (docs/schemes.md).
+  narrow in x2, `particles.CELL_SPLIT`); each span is then trimmed to its first and
+  last source within reach (`trimmed`).
+
+The Verlet list (docs/schemes.md, "The particle step"). reach = cutoff (1 + 1e-9) + skin.
+`particles.Neighbours.rebuild` sorts the particles by cell at positions x0 and
+records every target's spans of the sources within reach of x0. Until some pair
+distance may have changed by more than the skin (`displacement_bound`), every pair
+within the cutoff is still among these candidates, so the spans are kept and only
+the kernel values are computed again after each drift (`half_kernel_table`,
+`kernel_table`). Between rebuilds x1 is continued, not wrapped, so that the
+periodic shift of each span stays valid; a rebuild wraps it into [0, P).
+
+- `Table` (offs, span, w, wv, gsum, cnt), fluid <- wall points and wall points <- fluid:
+  target i's candidates are the sources of its 2 K1 + 1 spans span[i] = (first, end,
+  virtual column + K1), at slots offs[i] .. offs[i+1] of w = e_ib (0 beyond the cutoff,
+  so every loop over a table stays branch-free and contiguous: no index array) and
+  wv = e_ib m_ib (Morris's factor); gsum_i = sum of e_ib, cnt_i = sources within the cutoff.
+  wv is w itself without the regulariser, and when only the viscous term reads the
+  table (the particles model; w then holds e m_ib too).
+- `Table` of fluid <- fluid, the half table: each unordered pair once, at its owner a,
+  the particle whose spans see b in a virtual column o > 0, or in its own column
+  (o = 0) after it (b > a). Target a's K1 + 1 spans span[a, o] = (first, end, bbase,
+  virtual column + K1), o = 0..K1. So e_ab and m_ab are computed once per pair.
+- `Blocks`: the half table's consumers, one per cell column c (prange over columns).
+  Block c walks its particles a in order and adds each pair's term to a and, with the
+  opposite sign, to b, into buffer parts of its own: part o of block c holds the
+  particles of the column c + o (buffer index part[c, o] + b - colstart[col], i.e.
+  bbase + j for the j-th source of a span). A particle's sum is then the sum of its
+  entries in part o of block c - o, o = 0..K1 (`part_sum`), in that order. Every
+  prange iteration writes only its own block or its own particle, and the order of
+  every sum is fixed by the cells, so results are bitwise identical at any thread count.
 
 Pair sums for fluid particle a, e_ab = exp(-r_ab^2/h^2), counted if r_ab < R h (1 - 1e-9),
 with Morris's factor m_ab = r^2/(r^2 + c h^2) (1 without the regulariser, c = 0):
@@ -40,9 +61,9 @@ with Morris's factor m_ab = r^2/(r^2 + c h^2) (1 without the regulariser, c = 0)
 
 i.e. eq. (3) with F = 2 sigma_2 e (eq. 2) and the extension's affine form
 (`sphcore.extensions`; r = 1 for TAKR); ADAMI's Shepard average at wall point b is
-sum_f e_bf u_f / sum_f e_bf (a kernel average: no Morris factor). Every parallel loop
-writes only its own particle's entries, so results are bitwise identical at any
-thread count.
+sum_f e_bf u_f / sum_f e_bf (a kernel average: no Morris factor). The fluid part is
+antisymmetric pair by pair (e_ab m_ab (u_b - u_a) = -e_ba m_ba (u_a - u_b)): the half
+table's term goes to a and, negated, to b.
 Arrays a parallel loop writes are passed as arguments of their own: numba 0.68
 silently drops a prange loop whose output array came out of a tuple unpacking.
 
@@ -63,48 +84,59 @@ import math
 
 import numba
 import numpy as np
-from numba import prange
+from numba import prange, types
+from numba.extending import intrinsic
 
 
 Fluid = collections.namedtuple("Fluid", "x1 x2 u ids")
 Walls = collections.namedtuple("Walls", "x1 x2 ub db yw src")
 #: vcol[c + K1], vshift[c + K1]: column and x1 shift of virtual column c
 #: reach: the cutoff with a margin of 1e-9 (5e4 times the rounding of the positions), so that
-#: rounding never drops a candidate
+#: rounding never drops a candidate, plus the Verlet skin
 Grid = collections.namedtuple("Grid", "nc1 nc2 K1 w1 w2 y0 period vcol vshift reach")
 #: cutoff^2, 1/h^2, C, sigma V/h^2, exp clamp (>= EXP_MIN), Morris's regulariser c h^2
 Consts = collections.namedtuple("Consts", "cut2 inv_h2 C gamma_scale x_min reg_h2")
 Layout = collections.namedtuple("Layout", "m1 n_rows n_w u_bottom u_top")
-Table = collections.namedtuple("Table", "offs span w gsum cnt")
+Table = collections.namedtuple("Table", "offs span w wv gsum cnt")
+#: colstart[c]: first particle of column c (colstart[nc1] = n); part[c, o]: where part o (column
+#: c + o) of block c's buffer starts; end[c]: where the buffer ends; home[a, o]: where particle a is
+#: in part o of block c - o, c its column
+Blocks = collections.namedtuple("Blocks", "colstart part end home")
 
 
 # -- exp ---------------------------------------------------------------------------
-#: e^x = 2^(-n/8) e^r with n = round(-8 x/ln 2), |r| <= ln2/16: a table of 2^(-n/8)
-#: times a degree-8 Taylor polynomial (truncation < 2e-18; measured error ~1 ulp,
-#: libm's is 0.5). Plain arithmetic and a table lookup, so LLVM vectorises the pair
-#: loops; numba's math.exp is a scalar libm call (no SVML here), ~5 ns a pair. The
-#: table is a module global, which numba compiles in as a constant: a loop that
-#: also stores (the kernel tables) still vectorises, as LLVM knows the stores cannot
-#: change it (a table passed as an argument might alias them).
-EXP_INV = 11.541560327111707  # 8/ln 2
-EXP_HI = 0.08664339780807495  # ln2/8 rounded to 24 bits: n * EXP_HI is exact
-EXP_LO = -2.38081787494721e-10  # ln2/8 - EXP_HI
-#: the table's range: exp_neg(x) for EXP_MIN <= x <= 0. Arguments are clamped at
-#: x_min = max(-(R^2 + 1), EXP_MIN): beyond the cutoff they are masked anyway, and
-#: e^EXP_MIN = 4e-44 stands for the smaller values only past support R = 9.9
+@intrinsic
+def _as_float(typingctx, bits):
+    """The float64 whose bits are the int64 `bits`."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+    return types.float64(types.int64), codegen
+
+
+#: e^x = 2^-k e^r with k = round(-x/ln 2), |r| <= ln2/2 (Cody and Waite's two-part ln 2:
+#: k LN2_HI is exact), e^r by its Taylor polynomial of degree 13 (truncation < 5e-18) and
+#: 2^-k built from its exponent bits: plain arithmetic, no table and no libm call, so LLVM
+#: vectorises the pair loops (numba's math.exp is a scalar libm call, no SVML here).
+#: tests/test_fast_path.py measures its error against numpy's exp (1 ulp).
+INV_LN2 = 1.4426950408889634
+LN2_HI = 6.93147180369123816490e-01  # 0x3fe62e42fee00000: 21 trailing zero bits
+LN2_LO = 1.90821492927058770002e-10
+#: exp_neg's range: EXP_MIN <= x <= 0. Arguments are clamped at x_min = max(-(R^2 + 1), EXP_MIN):
+#: beyond the cutoff they are masked anyway, and e^EXP_MIN = 4e-44 stands for the smaller
+#: values only past support R = 9.9
 EXP_MIN = -100.0
-EXP_TABLE = np.exp2(-np.arange(int(math.ceil(-EXP_MIN * EXP_INV)) + 2) / 8.0)  # correctly rounded
 FAST = {"reassoc", "contract"}  # vector reductions and FMA; no nnan/ninf: NaN still propagates
 
 
 @numba.njit(fastmath=FAST, cache=True)
 def exp_neg(x):
     """e^x for EXP_MIN <= x <= 0."""
-    n = np.int64(-x * EXP_INV + 0.5)
-    r = (x + n * EXP_HI) + n * EXP_LO
-    p = 1.0 + r * (1.0 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (
-        1 / 720 + r * (1 / 5040 + r * (1 / 40320))))))))
-    return EXP_TABLE[n] * p
+    k = np.int64(-x * INV_LN2 + 0.5)
+    r = (x + k * LN2_HI) + k * LN2_LO
+    p = 1.0 + r * (1.0 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (1 / 720 + r * (
+        1 / 5040 + r * (1 / 40320 + r * (1 / 362880 + r * (1 / 3628800 + r * (1 / 39916800 + r * (
+            1 / 479001600 + r * (1 / 6227020800)))))))))))))
+    return _as_float((1023 - k) << 52) * p
 
 
 # -- cells -----------------------------------------------------------------------
@@ -115,9 +147,15 @@ def wrap(x, period):
     return y - period if y >= period else y
 
 
+@numba.njit(parallel=True, cache=True)
+def wrap_all(x1, period):
+    for a in prange(x1.shape[0]):
+        x1[a] = wrap(x1[a], period)
+
+
 @numba.njit(cache=True)
 def cell_coords(x1, x2, grid):
-    c1 = min(int(x1 / grid.w1), grid.nc1 - 1)
+    c1 = min(max(int(x1 / grid.w1), 0), grid.nc1 - 1)
     c2 = min(max(int((x2 - grid.y0) / grid.w2), 0), grid.nc2 - 1)
     return c1, c2
 
@@ -180,18 +218,49 @@ def column_span(c1, o, xa, ya, grid, start):
     return start[base + lo], start[base + hi + 1]
 
 
-# -- kernel tables ---------------------------------------------------------------
+@numba.njit(cache=True)
+def trimmed(first, end, shift, xa, ya, sx1, sx2, reach):
+    """The sub-span of sources first..end-1 from the first to the last within reach of (xa, ya)
+    (x1 shifted by `shift`); empty (first, first) if none is."""
+    lo, hi = end, first
+    r2 = reach * reach
+    for b in range(first, end):
+        d1 = sx1[b] + shift - xa
+        d2 = sx2[b] - ya
+        if d1 * d1 + d2 * d2 < r2:
+            lo = min(lo, b)
+            hi = b + 1
+    return (lo, hi) if hi > lo else (first, first)
+
+
+# -- the Verlet list -------------------------------------------------------------
+def make_blocks(fstart: np.ndarray, grid: Grid) -> Blocks:
+    """The blocks of the half table over the fluid sorted by cell (start: its cell index)."""
+    nc1, K1 = grid.nc1, grid.K1
+    colstart = fstart[np.arange(nc1 + 1) * grid.nc2]
+    size = np.diff(colstart)
+    o = np.arange(K1 + 1)
+    lengths = size[(np.arange(nc1)[:, None] + o) % nc1]  # part o of block c: column c + o
+    ends = np.cumsum(lengths.ravel()).reshape(nc1, K1 + 1)
+    part = ends - lengths
+    col = np.repeat(np.arange(nc1), size)
+    home = part[(col[:, None] - o) % nc1, o] + (np.arange(col.size) - colstart[col])[:, None]
+    return Blocks(colstart, part, ends[:, -1].copy(), home)
+
+
 @numba.njit(parallel=True, cache=True)
-def spans(offs, span, tx1, tx2, start, grid):
+def spans(offs, span, tx1, tx2, sx1, sx2, start, grid):
     """span[i, o] = (first, end, v + K1) of target i's candidates in virtual column v = c1 + o - K1
-    (`column_span`; grid.vshift[v + K1] is their x1 shift) and offs[i] .. offs[i+1] their table
-    slots, in scan order; returns the table length."""
+    (`column_span`, `trimmed`; grid.vshift[v + K1] is their x1 shift) and offs[i] .. offs[i+1]
+    their table slots, in scan order; returns the table length."""
     n = tx1.shape[0]
     for i in prange(n):
-        c1, _ = cell_coords(tx1[i], tx2[i], grid)
+        xa, ya = tx1[i], tx2[i]
+        c1, _ = cell_coords(xa, ya, grid)
         m = 0
         for o in range(2 * grid.K1 + 1):
-            first, end = column_span(c1, o - grid.K1, tx1[i], tx2[i], grid, start)
+            first, end = column_span(c1, o - grid.K1, xa, ya, grid, start)
+            first, end = trimmed(first, end, grid.vshift[c1 + o], xa, ya, sx1, sx2, grid.reach)
             span[i, o, 0] = first
             span[i, o, 1] = end
             span[i, o, 2] = c1 + o
@@ -203,42 +272,170 @@ def spans(offs, span, tx1, tx2, start, grid):
     return offs[n]
 
 
+@numba.njit(parallel=True, cache=True)
+def half_spans(offs, span, x1, x2, start, grid, blocks):
+    """span[a, o] = (first, end, bbase, v + K1) of the pairs a owns in virtual column v = c1 + o,
+    o = 0..K1 (in its own column only the sources after a), bbase + j the buffer index of the
+    j-th (`Blocks`); offs[a] .. offs[a+1] their slots; returns the table length."""
+    n = x1.shape[0]
+    K1 = grid.K1
+    for a in prange(n):
+        xa, ya = x1[a], x2[a]
+        c1, _ = cell_coords(xa, ya, grid)
+        m = 0
+        for o in range(K1 + 1):
+            first, end = column_span(c1, o, xa, ya, grid, start)
+            if o == 0:
+                first = max(first, a + 1)
+                end = max(end, first)
+            first, end = trimmed(first, end, grid.vshift[c1 + o + K1], xa, ya, x1, x2, grid.reach)
+            span[a, o, 0] = first
+            span[a, o, 1] = end
+            span[a, o, 2] = blocks.part[c1, o] + first - blocks.colstart[grid.vcol[c1 + o + K1]]
+            span[a, o, 3] = c1 + o + K1
+            m += end - first
+        offs[a + 1] = m
+    offs[0] = 0
+    for a in range(n):
+        offs[a + 1] += offs[a]
+    return offs[n]
+
+
+@numba.njit(cache=True)
+def displacement_bound(x1, x2, x1_ref, x2_ref, mirror):
+    """An upper bound of how much any pair distance (fluid-fluid or fluid-wall point) changed
+    since the fluid was at (x1_ref, x2_ref): sqrt(range(d1)^2 + range(d2)^2) for two fluid
+    particles (d = x - x_ref; a common translation changes no distance), max |d| to a fixed wall
+    point, 2 max |d| to an ASM ghost (`mirror`: it moves as its source, mirrored)."""
+    lo1 = hi1 = lo2 = hi2 = 0.0
+    big = 0.0
+    for a in range(x1.shape[0]):
+        d1 = x1[a] - x1_ref[a]
+        d2 = x2[a] - x2_ref[a]
+        lo1, hi1 = min(lo1, d1), max(hi1, d1)
+        lo2, hi2 = min(lo2, d2), max(hi2, d2)
+        big = max(big, d1 * d1 + d2 * d2)
+    wall = math.sqrt(big) * (2.0 if mirror else 1.0)
+    return max(math.sqrt((hi1 - lo1) ** 2 + (hi2 - lo2) ** 2), wall)
+
+
+# -- kernel tables ---------------------------------------------------------------
+# A table is filled in two passes: the squared distances of each span (`span_r2`), then the
+# kernel over the whole contiguous slot range of a target or a block (`weights`): the
+# spans are short (~20 sources), and a vector loop over so few leaves much of the work to
+# its scalar remainder, where the exponential and Morris's division cost most.
+@numba.njit(fastmath=FAST, cache=True)
+def span_r2(out, xs, ys, shift, xa, ya, cut2):
+    """out = |x_b - x_a|^2 over one span (x1 of the sources shifted by `shift`); returns how
+    many are below cut2."""
+    n = 0
+    for j in range(out.shape[0]):
+        d1 = xs[j] + shift - xa
+        d2 = ys[j] - ya
+        r2 = d1 * d1 + d2 * d2
+        out[j] = r2
+        n += r2 < cut2
+    return n
+
+
 @numba.njit(fastmath=FAST, error_model="numpy", cache=True)  # no ZeroDivision branch: vectorises
-def morris(r2, reg_h2):
-    """Morris's r^2/(r^2 + c h^2) of the viscous term, 1 without the regulariser (reg_h2 = 0)."""
-    return r2 / (r2 + reg_h2) if reg_h2 > 0.0 else 1.0
-
-
-@numba.njit(parallel=True, fastmath=FAST, error_model="numpy", cache=True)
-def kernel_table(w, gsum, cnt, offs, span, tx1, tx2, sx1, sx2, grid, kc, reg_h2):
-    """w = e_ib m_ib (Morris's factor with reg_h2; e_ib if 0), 0 beyond the cutoff, at every
-    slot of every target i (`spans`); gsum_i = sum_b e_ib, cnt_i = sources within the cutoff
-    (a source at the target's own position included).
-
-    Branch-free: e is evaluated for every candidate (clamped at x_min) and masked with
-    the cutoff test, so the loop vectorises."""
+def weights(w, wv, kc, reg_h2, separate):
+    """w, holding r^2, becomes e = exp(-r^2/h^2) (0 beyond the cutoff; the argument clamped at
+    x_min, branch-free); with reg_h2 > 0, wv = e m_ab, Morris's m_ab = r^2/(r^2 + c h^2), into wv
+    if `separate`, else into w itself. Returns the sum of e."""
     inv_h2, x_min, cut2 = kc.inv_h2, kc.x_min, kc.cut2
-    for i in prange(tx1.shape[0]):
+    g = 0.0
+    if reg_h2 <= 0.0:
+        for k in range(w.shape[0]):
+            r2 = w[k]
+            e = exp_neg(max(-r2 * inv_h2, x_min))
+            w[k] = e if r2 < cut2 else 0.0
+            g += w[k]
+    elif separate:
+        for k in range(w.shape[0]):
+            r2 = w[k]
+            e = exp_neg(max(-r2 * inv_h2, x_min))
+            e = e if r2 < cut2 else 0.0
+            w[k] = e
+            wv[k] = e * (r2 / (r2 + reg_h2))
+            g += e
+    else:
+        for k in range(w.shape[0]):
+            r2 = w[k]
+            e = exp_neg(max(-r2 * inv_h2, x_min))
+            e = e if r2 < cut2 else 0.0
+            w[k] = e * (r2 / (r2 + reg_h2))
+            g += e
+    return g
+
+
+@numba.njit(parallel=True, cache=True)
+def kernel_table(w, wv, gsum, cnt, offs, span, targets, tx1, tx2, sx1, sx2, grid, kc, reg_h2, separate):
+    """w = e_ib, 0 beyond the cutoff, at every slot of every target i in `targets` (`spans`; the
+    others have no candidate), and e_ib m_ib (`weights`); gsum_i = sum_b e_ib, cnt_i = sources
+    within the cutoff (a source at the target's own position included)."""
+    for t in prange(targets.shape[0]):
+        i = targets[t]
         xa, ya = tx1[i], tx2[i]
         k = offs[i]
-        g = 0.0
         n = 0
         for o in range(span.shape[1]):
             first, end = span[i, o, 0], span[i, o, 1]
             shift = grid.vshift[span[i, o, 2]]
-            xs, ys, ws = sx1[first:end], sx2[first:end], w[k:k + end - first]
-            for j in range(end - first):  # slices: j >= 0, so no negative-index wrap (SLICE_NOTE)
-                d1 = xs[j] + shift - xa
-                d2 = ys[j] - ya
-                r2 = d1 * d1 + d2 * d2
-                e = exp_neg(max(-r2 * inv_h2, x_min))
-                e = e if r2 < cut2 else 0.0
-                ws[j] = e * morris(r2, reg_h2)
-                g += e
-                n += r2 < cut2
+            n += span_r2(w[k:k + end - first], sx1[first:end], sx2[first:end], shift, xa, ya, kc.cut2)
             k += end - first
-        gsum[i] = g
+        gsum[i] = weights(w[offs[i]:k], wv[offs[i]:k], kc, reg_h2, separate)
         cnt[i] = n
+
+
+@numba.njit(parallel=True, fastmath=FAST, cache=True)
+def half_kernel_table(w, wv, buf, cnt, offs, span, x1, x2, grid, blocks, kc, reg_h2, separate, sums):
+    """The half table (module doc) of the fluid: w = e_ab, 0 beyond the cutoff, and e_ab m_ab
+    (`weights`), cnt_a = the pairs a owns within the cutoff; with `sums`, buf: the parts of
+    sum_b e_ab (`kernel_sums`; w must then hold e alone: reg_h2 = 0 or `separate`)."""
+    for c in prange(grid.nc1):
+        a0, a1 = blocks.colstart[c], blocks.colstart[c + 1]
+        for a in range(a0, a1):
+            xa, ya = x1[a], x2[a]
+            k = offs[a]
+            n = 0
+            for o in range(span.shape[1]):
+                first, end = span[a, o, 0], span[a, o, 1]
+                shift = grid.vshift[span[a, o, 3]]
+                n += span_r2(w[k:k + end - first], x1[first:end], x2[first:end], shift, xa, ya, kc.cut2)
+                k += end - first
+            cnt[a] = n
+        weights(w[offs[a0]:offs[a1]], wv[offs[a0]:offs[a1]], kc, reg_h2, separate)
+        if not sums:
+            continue
+        buf[blocks.part[c, 0]:blocks.end[c]] = 0.0
+        for a in range(a0, a1):
+            k = offs[a]
+            g = 0.0
+            for o in range(span.shape[1]):
+                first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
+                es, gs = w[k:k + end - first], buf[bb:bb + end - first]
+                for j in range(end - first):
+                    g += es[j]
+                    gs[j] += es[j]
+                k += end - first
+            buf[blocks.part[c, 0] + a - blocks.colstart[c]] += g
+
+
+@numba.njit(cache=True)
+def part_sum(buf, home):
+    """A particle's sum from a block buffer: its entries home[o] in part o of block c - o, o = 0..K1."""
+    s = 0.0
+    for o in range(home.shape[0]):
+        s += buf[home[o]]
+    return s
+
+
+@numba.njit(parallel=True, cache=True)
+def kernel_sums(gsum, buf, blocks):
+    """gsum_a = 1 (the self pair) + sum_b e_ab from the half table's buffer (`half_kernel_table`)."""
+    for a in prange(gsum.shape[0]):
+        gsum[a] = 1.0 + part_sum(buf, blocks.home[a])
 
 
 @numba.njit(fastmath=FAST, cache=True)
@@ -286,21 +483,42 @@ def wall_values(val, walls, u, shep, coef):
         val[b] = k_wall * walls.ub[b] - k_mirror * mirror - k_shepard * shepard
 
 
+@numba.njit(parallel=True, fastmath=FAST, cache=True)
+def fluid_sums(buf, u, wv, offs, span, blocks):
+    """The parts of sum_b wv_ab (u_b - u_a) over the fluid from the half table (module doc)."""
+    for c in prange(blocks.part.shape[0]):
+        buf[blocks.part[c, 0]:blocks.end[c]] = 0.0
+        for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
+            ua = u[a]
+            k = offs[a]
+            s = 0.0
+            for o in range(span.shape[1]):
+                first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
+                m = end - first
+                us, ws, bs = u[first:end], wv[k:k + m], buf[bb:bb + m]
+                for j in range(m):
+                    t = ws[j] * (us[j] - ua)
+                    s += t
+                    bs[j] -= t
+                k += m
+            buf[blocks.part[c, 0] + a - blocks.colstart[c]] += s
+
+
 @numba.njit(parallel=True, cache=True)
-def pair_sums(lap, fluid, ff, walls, val, fw, kc, coef, scale):
-    """lap_a = scale C S_a / (1 + r(Gamma_a - 1)) from the tables ff (fluid <- fluid) and
-    fw (fluid <- walls) of the current positions, Gamma_a = sigma V/h^2 ff.gsum_a."""
+def pair_sums(lap, buf, blocks, fluid, gsum, walls, val, fw, kc, coef, scale):
+    """lap_a = scale C S_a / (1 + r(Gamma_a - 1)): S_a's fluid part from the buffer of `fluid_sums`,
+    its wall part from the table fw (fluid <- walls), Gamma_a = sigma V/h^2 gsum_a."""
     tak = coef[3]
     beta_max = coef[4]
     renorm = coef[5]
     u = fluid.u
     for a in prange(u.shape[0]):
-        ua = u[a]
-        sf = weighted_sum(ff.w, ff.offs[a], ff.span[a], u, ua)
-        sw = wall_sum(fw.w, fw.offs[a], fw.span[a], fluid.x2[a], ua, walls, val, tak, beta_max) if fw.cnt[a] else 0.0
-        lap[a] = scale * kc.C * (sf + sw) / (1.0 + renorm * (kc.gamma_scale * ff.gsum[a] - 1.0))
+        sf = part_sum(buf, blocks.home[a])
+        sw = wall_sum(fw.wv, fw.offs[a], fw.span[a], fluid.x2[a], u[a], walls, val, tak, beta_max) if fw.cnt[a] else 0.0
+        lap[a] = scale * kc.C * (sf + sw) / (1.0 + renorm * (kc.gamma_scale * gsum[a] - 1.0))
 
 
+# -- wall points ------------------------------------------------------------------
 @numba.njit(cache=True)
 def build_ghosts(walls, fluid, layout):
     """ASM ghosts: mirror images (x1, -x2) and (x1, 2 - x2) of the fluid rows within n_w of a wall."""
@@ -309,22 +527,36 @@ def build_ghosts(walls, fluid, layout):
         j = fluid.ids[a] // layout.m1
         for top in (False, True):
             if (j >= layout.n_rows - layout.n_w) if top else (j < layout.n_w):
-                d = 1.0 - fluid.x2[a] if top else fluid.x2[a]
-                walls.x1[k] = fluid.x1[a]
-                walls.x2[k] = 1.0 + d if top else -d
                 walls.ub[k] = layout.u_top if top else layout.u_bottom
-                walls.db[k] = d
                 walls.yw[k] = 1.0 if top else 0.0
                 walls.src[k] = a
+                mirror(walls.x1, walls.x2, walls.db, k, fluid.x1[a], fluid.x2[a], top)
                 k += 1
 
 
-# -- measurements ------------------------------------------------------------------
+@numba.njit(cache=True)
+def mirror(gx1, gx2, gdb, k, x1, x2, top):
+    """Ghost k at the mirror image of the fluid particle at (x1, x2) in the wall line x2 = 1 (top) or 0."""
+    d = 1.0 - x2 if top else x2
+    gx1[k] = x1
+    gx2[k] = 1.0 + d if top else -d
+    gdb[k] = d
+
+
 @numba.njit(parallel=True, cache=True)
-def drift(x1, u, dt, period):
-    """x1 += dt u, wrapped into [0, period) (v = 0: x2 does not move)."""
+def follow_ghosts(gx1, gx2, gdb, walls, fluid):
+    """Every ASM ghost moved to the mirror image of its fluid particle's current position."""
+    for k in prange(gx1.shape[0]):
+        a = walls.src[k]
+        mirror(gx1, gx2, gdb, k, fluid.x1[a], fluid.x2[a], walls.yw[k] == 1.0)
+
+
+# -- stepping and measurements -------------------------------------------------------
+@numba.njit(parallel=True, cache=True)
+def drift(x1, u, dt):
+    """x1 += dt u (v = 0: x2 does not move; x1 is wrapped when the neighbour list is rebuilt)."""
     for a in prange(x1.shape[0]):
-        x1[a] = wrap(x1[a] + dt * u[a], period)
+        x1[a] += dt * u[a]
 
 
 @numba.njit(cache=True)

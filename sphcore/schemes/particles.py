@@ -22,18 +22,21 @@ is exact) and wall points b whose value is the extension's affine form
   ADAMI's Shepard average is sum V W u / sum V W over the fluid; TAKR divides
   by Gamma_a = sum_{b fluid} V W_ab.
 - 'mirror' (ASM): ghosts (x1, -x2) and (x1, 2 - x2) of the current fluid
-  particles of the n_w rows next to each wall, value 2 U_B - u, rebuilt at
-  every sub-step (the paper: "imposed after every predictor and corrector").
+  particles of the n_w rows next to each wall, value 2 U_B - u, moved with their
+  fluid particles at every sub-step (the paper: "imposed after every predictor and
+  corrector").
 
 Time stepping is leap-frog kick-drift-kick (paper ref. [16]); dt is the
 minimum of the viscous, force and Gershgorin bounds (`sphcore.timestep`,
 stages = 2), the last from the per-particle coefficient sums at t = 0. The
-jitted loops are in `particle_loops`. The kernel values of a set of positions
-are tabulated once (:class:`Neighbours`, after every drift): the two
-evaluations of a step see the same positions, and the second one is a
-weighted sum over the tables. Rows are reported as row averages
-(and row std of u); the slip is the deviation u - u* of the two nearest row
-averages extrapolated to the wall (`sphcore.slip`).
+jitted loops are in `particle_loops`. :class:`Neighbours` keeps a Verlet list
+(the particles sorted by cell, every target's candidates within the cutoff plus
+a skin), rebuilt only when a pair distance may have changed by more than the skin;
+after every drift it tabulates the kernel once per pair (each fluid pair once,
+docs/schemes.md), and both evaluations of a step are weighted sums over the
+tables. Rows are reported as row averages (and row std of u); the slip is the
+deviation u - u* of the two nearest row averages extrapolated to the wall
+(`sphcore.slip`).
 """
 from __future__ import annotations
 
@@ -48,12 +51,14 @@ from . import Model, register_model
 from . import particle_loops as lk
 from .particle_loops import Consts, Fluid, Grid, Layout, Table, Walls
 
-#: cells are (R h / CELL_SPLIT[0]) x (R h / CELL_SPLIT[1]) or larger; (1, 1): cells >= R h.
-#: Columns R h/2 wide (5 virtual columns), rows R h/12 high, so that the runs of cells a
-#: particle scans fit the disc: 151 candidates per particle for 107 fluid neighbours at
-#: h/dx = 2, against 174 with (2, 3) and 283 with (1, 1); (3, 12) scans 139 in 7 shorter
-#: runs and is slower (benchmarks/bench_lagrangian.py)
+#: cells are (reach / CELL_SPLIT[0]) x (reach / CELL_SPLIT[1]) or larger, reach = R h + skin;
+#: (1, 1): cells >= reach. Columns reach/2 wide (5 virtual columns), rows reach/12 high, so that
+#: the runs of cells a particle scans fit the disc (benchmarks/bench_lagrangian.py)
 CELL_SPLIT = (2, 12)
+#: the Verlet skin in units of h: the candidates lie within R h + SKIN h of the positions at the
+#: last rebuild, which is needed when a pair distance may have changed by more than that
+#: (benchmarks/bench_particles.py measures the choice)
+SKIN = 0.1
 
 
 @dataclasses.dataclass
@@ -61,7 +66,8 @@ class Lattice:
     """The particle system at t = 0 and the constants the jitted loops need.
 
     fluid: ids = j*M1 + i in lattice order; walls: fixed lattice (sorted by cell,
-    wstart its cell index) or ghost buffers; coef = `Extension.as_numba()`.
+    wstart its cell index) or ghost buffers; coef = `Extension.as_numba()`; skin: the
+    Verlet skin (the grid's reach is the cutoff plus it).
     """
 
     fluid: Fluid
@@ -73,6 +79,7 @@ class Lattice:
     kc: Consts
     coef: np.ndarray
     dx: float
+    skin: float
 
     @property
     def m1(self) -> int:
@@ -98,13 +105,12 @@ class Lattice:
         return Walls(*(a.copy() for a in self.walls))
 
 
-def make_grid(period: float, y0: float, y1: float, cell1: float, cell2: float, cutoff: float) -> Grid:
-    """Cells at least cell1 x cell2 over [0, period) x [y0, y1]; K1 columns each side
-    reach every point within the cutoff, every periodic image included."""
-    nc1 = max(1, int(period / cell1))
-    nc2 = max(1, int((y1 - y0) / cell2))
+def make_grid(period: float, y0: float, y1: float, cell_split: tuple, reach: float) -> Grid:
+    """Cells at least reach/cell_split[0] x reach/cell_split[1] over [0, period) x [y0, y1]; K1
+    columns each side reach every point within `reach`, every periodic image included."""
+    nc1 = max(1, int(period / (reach / cell_split[0])))
+    nc2 = max(1, int((y1 - y0) / (reach / cell_split[1])))
     w1, w2 = period / nc1, (y1 - y0) / nc2
-    reach = cutoff * (1.0 + 1e-9)
     K1 = int(math.ceil(reach / w1))
     virtual = np.arange(-K1, nc1 + K1)
     return Grid(nc1, nc2, K1, w1, w2, y0, period, virtual % nc1, (virtual // nc1) * period, reach)
@@ -122,11 +128,12 @@ def _wall_lattice(m1: int, n_w: int, dx: float, scene) -> Walls:
                  src=np.full(2 * n, -1, np.int64))
 
 
-def build(p, kernel, ext, scene, cell_split: tuple = CELL_SPLIT) -> Lattice:
+def build(p, kernel, ext, scene, cell_split: tuple = CELL_SPLIT, skin: float = SKIN) -> Lattice:
     """The t = 0 lattice of fluid particles, the wall points and the cell grid.
 
-    cell_split (s1, s2): cells at least R h/s1 wide and R h/s2 high; smaller cells
-    scan fewer candidates beyond the cutoff (`benchmarks.bench_lagrangian`).
+    cell_split (s1, s2): cells at least reach/s1 wide and reach/s2 high; smaller cells
+    scan fewer candidates beyond the cutoff (`benchmarks.bench_lagrangian`). skin: the
+    Verlet skin in units of h (`SKIN`).
     """
     N = p.n_cells
     dx = 1.0 / N
@@ -146,13 +153,13 @@ def build(p, kernel, ext, scene, cell_split: tuple = CELL_SPLIT) -> Lattice:
     if p.gap:  # the first particle of the bottom row close to the wall: d_a -> 0, where TAK's 1 + d_b/d_a grows
         x2[0] = p.gap * dx
     fluid = Fluid(x1, x2, scene.u_initial(x2), ids)
-    if ghosts:  # filled by build_ghosts at every evaluation
+    if ghosts:  # placed by build_ghosts at every rebuild of the neighbour list, then moved with the fluid
         n_g = 2 * n_w * m1
         walls = Walls(*(np.zeros(n_g) for _ in range(5)), src=np.zeros(n_g, np.int64))
     else:
         walls = _wall_lattice(m1, n_w, dx, scene)
     cutoff = R * kernels.EDGE * h
-    grid = make_grid(m1 * dx, -n_w * dx, 1.0 + n_w * dx, R * h / cell_split[0], R * h / cell_split[1], cutoff)
+    grid = make_grid(m1 * dx, -n_w * dx, 1.0 + n_w * dx, cell_split, cutoff * (1.0 + 1e-9) + skin * h)
     wstart = np.zeros(grid.nc1 * grid.nc2 + 1, np.int64)
     if not ghosts:
         lk.sort_walls(walls, grid, wstart)
@@ -161,59 +168,126 @@ def build(p, kernel, ext, scene, cell_split: tuple = CELL_SPLIT) -> Lattice:
     kc = Consts(cut2=cutoff * cutoff, inv_h2=1.0 / h ** 2, C=4.0 * kernel.sigma * V / h ** 4,
                 gamma_scale=kernel.sigma * V / h ** 2, x_min=x_min, reg_h2=p.regulariser * h * h)
     layout = Layout(m1, N, n_w, float(scene.u_bottom), float(scene.u_top))
-    return Lattice(fluid, walls, wstart, ghosts, layout, grid, kc, ext.as_numba(), dx)
+    return Lattice(fluid, walls, wstart, ghosts, layout, grid, kc, ext.as_numba(), dx, skin * h)
+
+
+def _table(targets: int, width: int, separate: bool) -> Table:
+    """An empty table for `targets` targets of `width` spans; its slots grow in `Neighbours.rebuild`."""
+    w = np.empty(0)
+    return Table(np.zeros(targets + 1, np.int64), np.zeros((targets, *width), np.int64), w,
+                 np.empty(0) if separate else w, np.zeros(targets), np.zeros(targets, np.int64))
+
+
+def _with_candidates(table: Table) -> np.ndarray:
+    """The targets of a full table that have candidates; the others' sums and counts set to 0."""
+    empty = table.offs[1:] == table.offs[:-1]
+    table.gsum[empty] = 0.0
+    table.cnt[empty] = 0
+    return np.flatnonzero(~empty)
 
 
 class Neighbours:
-    """The kernel tables of one set of positions and the scratch of the evaluations: ff (fluid
-    <- fluid) and fw (fluid <- wall points) with Morris's factor (e alone if not `viscous`), ws
+    """The Verlet list of the particles and its kernel tables (`particle_loops`): ff, the half
+    table of the fluid pairs, and fw (fluid <- wall points), both with Morris's factor in wv; ws
     (wall points <- fluid, the kernel alone: ADAMI's Shepard weights, or with `shepard` always).
-    A table grows by a quarter when the positions need more candidate slots than it holds.
-    The prange loops are called from here (`particle_loops`' CACHE_NOTE)."""
+    With `kernel_alone` (the wcsph model) ff and fw also keep e alone in w beside e m_ab in wv;
+    with `kernel_sums` ff.gsum holds Gamma's sums 1 + sum_b e_ab (TAKR's renormalisation by
+    default; 0 where not needed).
 
-    def __init__(self, lat: Lattice, n_walls: int, shepard: bool | None = None, viscous: bool = True):
+    `refresh` takes any positions: it rebuilds the list (sorting the particles by cell) and
+    tabulates; `follow`, after a drift, rebuilds only when a pair distance may have changed by
+    more than the skin since the last rebuild, then tabulates. A table grows by a quarter when
+    a rebuild needs more slots than it holds. The prange loops are called from here
+    (`particle_loops`' CACHE_NOTE)."""
+
+    def __init__(self, lat: Lattice, n_walls: int, shepard: bool | None = None, kernel_alone: bool = False,
+                 kernel_sums: bool | None = None):
         self.lat = lat
         self.shepard = bool(lat.coef[2]) if shepard is None else shepard
-        self.reg_h2 = lat.kc.reg_h2 if viscous else 0.0  # ff and fw hold e m_ab, or e alone (viscous False)
-        n, cells = lat.n_particles, lat.grid.nc1 * lat.grid.nc2 + 1
+        self.kernel_sums = bool(lat.coef[5]) if kernel_sums is None else kernel_sums
+        self.separate = lat.kc.reg_h2 > 0.0 and (kernel_alone or self.kernel_sums)  # e and e m_ab both kept
+        n, cells, K1 = lat.n_particles, lat.grid.nc1 * lat.grid.nc2 + 1, lat.grid.K1
         self.fstart = np.zeros(cells, np.int64)
         self.wstart = lat.wstart.copy()
         self.val = np.zeros(n_walls)
-        n_ws = n_walls if self.shepard else 0
-        width = 2 * lat.grid.K1 + 1
-        self.ff, self.fw, self.ws = (Table(np.zeros(m + 1, np.int64), np.zeros((m, width, 3), np.int64), np.empty(0),
-                                           np.zeros(m), np.zeros(m, np.int64)) for m in (n, n, n_ws))
+        self.ff = _table(n, (K1 + 1, 4), self.separate)
+        self.fw = _table(n, (2 * K1 + 1, 3), self.separate)
+        self.ws = _table(n_walls if self.shepard else 0, (2 * K1 + 1, 3), False)
+        self.blocks = None
+        self.buf = np.empty(0)  # the half table's block buffers (`particle_loops.Blocks`)
+        self.fw_targets = self.ws_targets = np.empty(0, np.int64)  # the targets of fw, ws with candidates
+        self.x_ref = np.empty((2, n))  # the fluid's positions at the last rebuild
         self.pairs = 0  # fluid pairs (self excluded) and fluid-wall pairs of the current tables
+        self.rebuilds = 0
 
     def refresh(self, fluid: Fluid, walls: Walls, more: np.ndarray | None = None) -> None:
-        """Sort the fluid (and the rows of `more`) by cell in place, rebuild the ASM ghosts,
-        tabulate the kernel."""
-        lat = self.lat
-        lk.sort_fluid(fluid, np.empty((0, fluid.x1.size)) if more is None else more, lat.grid, self.fstart)
+        """Rebuild the list at the current positions and tabulate the kernel."""
+        self.rebuild(fluid, walls, more)
+        self.tabulate(fluid, walls)
+
+    def follow(self, fluid: Fluid, walls: Walls, more: np.ndarray | None = None) -> None:
+        """Tabulate the kernel at the drifted positions, rebuilding the list first if its skin is used up."""
+        if lk.displacement_bound(fluid.x1, fluid.x2, self.x_ref[0], self.x_ref[1], self.lat.ghosts) > self.lat.skin:
+            self.rebuild(fluid, walls, more)
+        self.tabulate(fluid, walls)
+
+    def rebuild(self, fluid: Fluid, walls: Walls, more: np.ndarray | None = None) -> None:
+        """Wrap x1, sort the fluid (and the rows of `more`) by cell in place, place the ASM ghosts
+        and record every target's spans within reach (cutoff + skin)."""
+        lat, grid = self.lat, self.lat.grid
+        lk.wrap_all(fluid.x1, grid.period)
+        lk.sort_fluid(fluid, np.empty((0, fluid.x1.size)) if more is None else more, grid, self.fstart)
         if lat.ghosts:
             lk.build_ghosts(walls, fluid, lat.layout)
-            lk.sort_walls(walls, lat.grid, self.wstart)
-        parts = [(self.ff, fluid, fluid, self.fstart, self.reg_h2), (self.fw, fluid, walls, self.wstart, self.reg_h2)]
+            lk.sort_walls(walls, grid, self.wstart)
+        self.blocks = lk.make_blocks(self.fstart, grid)
+        if self.buf.size < self.blocks.end[-1]:
+            self.buf = np.empty(self.blocks.end[-1])
+        self.ff = self._grown(self.ff, lk.half_spans(self.ff.offs, self.ff.span, fluid.x1, fluid.x2, self.fstart,
+                                                     grid, self.blocks))
+        self.fw = self._grown(self.fw, lk.spans(self.fw.offs, self.fw.span, fluid.x1, fluid.x2, walls.x1, walls.x2,
+                                                self.wstart, grid))
         if self.shepard:
-            parts.append((self.ws, walls, fluid, self.fstart, 0.0))
-        tables = []
-        for table, targets, sources, start, reg_h2 in parts:
-            size = lk.spans(table.offs, table.span, targets.x1, targets.x2, start, lat.grid)
-            if size > table.w.size:
-                table = table._replace(w=np.empty(int(1.25 * size) + 64))
-            lk.kernel_table(table.w, table.gsum, table.cnt, table.offs, table.span, targets.x1, targets.x2,
-                            sources.x1, sources.x2, lat.grid, lat.kc, reg_h2)
-            tables.append(table)
-        self.ff, self.fw = tables[:2]
-        if self.shepard:
-            self.ws = tables[2]
-        self.pairs = int(self.ff.cnt.sum()) - fluid.x1.size + int(self.fw.cnt.sum())
+            self.ws = self._grown(self.ws, lk.spans(self.ws.offs, self.ws.span, walls.x1, walls.x2, fluid.x1,
+                                                    fluid.x2, self.fstart, grid))
+        self.fw_targets, self.ws_targets = _with_candidates(self.fw), _with_candidates(self.ws)
+        self.x_ref[0], self.x_ref[1] = fluid.x1, fluid.x2
+        self.rebuilds += 1
 
-    def laplacian(self, fluid: Fluid, walls: Walls, mu: float, lap: np.ndarray) -> int:
-        """mu <Lap u> of the fluid's u at the tabulated positions into lap; returns the pair count."""
+    @staticmethod
+    def _grown(table: Table, size: int) -> Table:
+        if size <= table.w.size:
+            return table
+        w = np.empty(int(1.25 * size) + 64)
+        return table._replace(w=w, wv=w if table.wv is table.w else np.empty(w.size))
+
+    def tabulate(self, fluid: Fluid, walls: Walls) -> None:
+        """The kernel tables at the current positions (the ASM ghosts follow their fluid particles)."""
         lat = self.lat
-        lk.wall_values(self.val, walls, fluid.u, self.ws, lat.coef)
-        lk.pair_sums(lap, fluid, self.ff, walls, self.val, self.fw, lat.kc, lat.coef, mu)
+        if lat.ghosts:
+            lk.follow_ghosts(walls.x1, walls.x2, walls.db, walls, fluid)
+        ff, fw, ws = self.ff, self.fw, self.ws
+        reg_h2 = lat.kc.reg_h2
+        lk.half_kernel_table(ff.w, ff.wv, self.buf, ff.cnt, ff.offs, ff.span, fluid.x1, fluid.x2, lat.grid,
+                             self.blocks, lat.kc, reg_h2, self.separate, self.kernel_sums)
+        if self.kernel_sums:
+            lk.kernel_sums(ff.gsum, self.buf, self.blocks)
+        lk.kernel_table(fw.w, fw.wv, fw.gsum, fw.cnt, fw.offs, fw.span, self.fw_targets, fluid.x1, fluid.x2,
+                        walls.x1, walls.x2, lat.grid, lat.kc, reg_h2, self.separate)
+        if self.shepard:
+            lk.kernel_table(ws.w, ws.wv, ws.gsum, ws.cnt, ws.offs, ws.span, self.ws_targets, walls.x1, walls.x2,
+                            fluid.x1, fluid.x2, lat.grid, lat.kc, 0.0, False)
+        self.pairs = 2 * int(ff.cnt.sum()) + int(fw.cnt.sum())
+
+    def laplacian(self, fluid: Fluid, walls: Walls, mu: float, lap: np.ndarray, val: np.ndarray | None = None) -> int:
+        """mu <Lap u> of the fluid's u at the tabulated positions into lap; returns the pair count.
+        val: the wall values' fixed parts, if given (else the extension's, `particle_loops.wall_values`)."""
+        lat = self.lat
+        if val is None:
+            val = self.val
+            lk.wall_values(val, walls, fluid.u, self.ws, lat.coef)
+        lk.fluid_sums(self.buf, fluid.u, self.ff.wv, self.ff.offs, self.ff.span, self.blocks)
+        lk.pair_sums(lap, self.buf, self.blocks, fluid, self.ff.gsum, walls, val, self.fw, lat.kc, lat.coef, mu)
         return self.pairs
 
 
@@ -246,13 +320,13 @@ def gershgorin(lat: Lattice) -> float:
     so the same loop, with the same pairs, gives the bound.
     """
     fluid, walls = lat.copy_fluid(), lat.copy_walls()
-    nb = Neighbours(lat, walls.x1.size, shepard=False)
+    nb = Neighbours(lat, walls.x1.size, shepard=False, kernel_sums=True)
     nb.refresh(fluid, walls)
     fluid.u[:] = -1.0
     walls.ub[:] = 0.0
     probe = np.full(walls.x1.size, lat.coef[1] + lat.coef[2])
     wall_part = np.empty(lat.n_particles)
-    lk.pair_sums(wall_part, fluid, nb.ff, walls, probe, nb.fw, lat.kc, lat.coef, 1.0)
+    nb.laplacian(fluid, walls, 1.0, wall_part, val=probe)
     renorm = lat.coef[5]
     gam = nb.ff.gsum
     fluid_part = 2.0 * lat.kc.C * (gam - 1.0) / (1.0 + renorm * (lat.kc.gamma_scale * gam - 1.0))
@@ -262,10 +336,11 @@ def gershgorin(lat: Lattice) -> float:
 class ParticleModel:
     """The particle state of a Lattice and the primitives of `sphcore.integrators.leapfrog`.
 
-    `evaluate` writes mu <Lap u> in the fluid's cell order; the first evaluation after
-    a drift (or a restore) sorts the fluid by cell (in place) and tabulates the kernel
-    at the new positions (:class:`Neighbours`), the next ones reuse the tables, so
-    kicks and drifts always see arrays in one order.
+    `evaluate` writes mu <Lap u> in the fluid's order. The first evaluation after a drift
+    tabulates the kernel at the new positions (:class:`Neighbours`; when the Verlet list is
+    rebuilt, which a restore also asks for with `moved`, the fluid is sorted by cell in place
+    and x1 wrapped), the next ones reuse the tables, so kicks and drifts always see arrays in
+    one order.
     """
 
     kind = "particles"
@@ -277,7 +352,8 @@ class ParticleModel:
         self.fluid = lat.copy_fluid() if fluid is None else Fluid(*(a.copy() for a in fluid))
         self.wall_points = lat.copy_walls()
         self.neighbours = Neighbours(lat, self.wall_points.x1.size)
-        self.moved = True  # the tables are of other positions
+        self.moved = True  # positions the Verlet list knows nothing of: rebuild it
+        self.drifted = False  # drifted since the last tabulation
         self.x2 = lat.x2_layers
         u_star = scene.u_exact(self.x2)
         self.exact = np.array([-scene.gradp / (2.0 * scene.mu), scene.u_bottom, scene.u_top])
@@ -296,7 +372,9 @@ class ParticleModel:
     def evaluate(self) -> None:
         if self.moved:
             self.neighbours.refresh(self.fluid, self.wall_points)
-            self.moved = False
+        elif self.drifted:
+            self.neighbours.follow(self.fluid, self.wall_points)
+        self.moved = self.drifted = False
         self.pairs += self.neighbours.laplacian(self.fluid, self.wall_points, self.mu, self.lap)
 
     def kick(self, dt_half: float) -> None:
@@ -304,8 +382,8 @@ class ParticleModel:
         self.fluid.u[:] += dt_half / self.rho * (self.lap - self.gradp)
 
     def drift(self, dt: float) -> None:
-        lk.drift(self.fluid.x1, self.fluid.u, dt, self.lat.grid.period)
-        self.moved = True
+        lk.drift(self.fluid.x1, self.fluid.u, dt)
+        self.drifted = True
 
     def save(self) -> None:
         self._saved = [a.copy() for a in (*self.fluid, self.lap)]

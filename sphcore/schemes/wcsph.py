@@ -33,7 +33,8 @@ x1 and x2 with the kicked velocity. So one step is
 
 the density kicked like the velocity: what benchmarks/pysph_peer.py's KDKStep with
 PySPH's EPECIntegrator does. The two evaluations of a step share the positions, so
-the kernel is tabulated once per step. dt = min(viscous, force, operator bounds,
+the kernel is tabulated once per step, each fluid pair once, over the Verlet list of
+`particles.Neighbours`. dt = min(viscous, force, operator bounds,
 ``cfl`` h/(c0 + U)) (`extra_bounds`).
 
 Exact where the next model is: with v = 0 and rho = rho0 the x1 rate is the
@@ -69,8 +70,9 @@ def acoustic_dt(p, u_scale: float, u_max: float) -> float:
 class WCSPHModel:
     """The state (x1, x2, u, v, rho) of a `particles.Lattice` and the leap-frog primitives.
 
-    Arrays are kept in the cell order of the last tabulation (`particles.Neighbours`):
-    the first evaluation after a drift (or a restore) sorts them and tabulates the kernel.
+    Arrays are kept in the cell order of the last rebuild of the Verlet list
+    (`particles.Neighbours`): the first evaluation after a drift tabulates the kernel at the
+    new positions, sorting the arrays by cell when it rebuilds the list (always after a restore).
     """
 
     kind = "particles"
@@ -93,8 +95,10 @@ class WCSPHModel:
             self.fluid, self.more = Fluid(*(a.copy() for a in fluid)), more.copy()
         self.wall_points = lat.copy_walls()
         n_walls = self.wall_points.x1.size
-        self.neighbours = particles.Neighbours(lat, n_walls, shepard=True, viscous=False)
-        self.moved = True
+        self.neighbours = particles.Neighbours(lat, n_walls, shepard=True, kernel_alone=True,
+                                               kernel_sums=self.summation or bool(lat.coef[5]))
+        self.moved = True  # positions the Verlet list knows nothing of: rebuild it
+        self.drifted = False  # drifted since the last tabulation
         V, h = lat.dx ** 2, p.h
         sigma = lat.kc.gamma_scale * h * h / V
         self.wc = wk.Consts(m=self.rho0 * V, G=2.0 * sigma / h ** 4, C=lat.kc.C, mu=p.mu, rho0=self.rho0,
@@ -104,6 +108,7 @@ class WCSPHModel:
         self.rates = np.zeros((3, n))  # du, dv, drho
         self.lap = np.empty(n)
         self.f_wall = np.zeros((2, n))  # x1 forces of the wall pairs on each particle: friction, pressure
+        self.pair_buf = np.empty((5, 0))  # the fluid pairs' block buffers (`wcsph_loops.fluid_rates`)
         self.wall_state = np.zeros((4, n_walls))  # p_w, rho_w, and the u and v parts of the wall values
         self.inv, self.inv_w = np.empty((2, n)), np.empty((2, n_walls))  # 1/rho, 1/rho^2 of fluid and walls
         self.impulse = np.zeros(3)  # body force, wall friction, wall pressure
@@ -139,9 +144,12 @@ class WCSPHModel:
     # -- the leap-frog primitives --------------------------------------------------------
     def evaluate(self) -> None:
         nb, wc = self.neighbours, self.wc
-        if self.moved:
-            nb.refresh(self.fluid, self.wall_points, self.more)
-            self.moved = False
+        if self.moved or self.drifted:
+            if self.moved:
+                nb.refresh(self.fluid, self.wall_points, self.more)
+            else:
+                nb.follow(self.fluid, self.wall_points, self.more)
+            self.moved = self.drifted = False
             if self.summation:
                 self.rho[:] = self.rho0 * wc.gamma_scale * (nb.ff.gsum + nb.fw.gsum)
         np.multiply(wc.c2, self.rho - wc.rho0, out=self.p_fluid)
@@ -152,10 +160,15 @@ class WCSPHModel:
         for inv, rho in ((self.inv, self.rho), (self.inv_w, rhow)):
             np.divide(1.0, rho, out=inv[0])
             np.multiply(inv[0], inv[0], out=inv[1])
+        if self.pair_buf.shape[1] < nb.buf.size:
+            self.pair_buf = np.empty((5, nb.buf.size))
+        ff, grid = nb.ff, self.lat.grid
+        wk.fluid_rates(self.pair_buf, self.fluid.x1, self.fluid.x2, self.fluid.u, self.v, self.rho, self.inv, ff.w,
+                       ff.wv, ff.offs, ff.span, grid, nb.blocks, wc)
         du, dv, drho = self.rates
         fric, press = self.f_wall
-        wk.rates(du, dv, drho, self.lap, fric, press, self.fluid, self.v, self.rho, self.p_fluid, self.inv,
-                 self.wall_points, valu, valv, pw, rhow, self.inv_w, nb.ff, nb.fw, self.lat.grid, wc)
+        wk.rates(du, dv, drho, self.lap, fric, press, self.pair_buf, nb.blocks, self.fluid, self.v, self.rho,
+                 self.p_fluid, self.inv, ff.gsum, self.wall_points, valu, valv, pw, rhow, self.inv_w, nb.fw, grid, wc)
         self.pairs += nb.pairs
 
     def kick(self, dt_half: float) -> None:
@@ -170,8 +183,8 @@ class WCSPHModel:
         self.impulse += dt_half * np.array([body, np.sum(self.f_wall[0]), np.sum(self.f_wall[1])])
 
     def drift(self, dt: float) -> None:
-        wk.drift(self.fluid.x1, self.fluid.x2, self.fluid.u, self.v, dt, self.lat.grid.period)
-        self.moved = True
+        wk.drift(self.fluid.x1, self.fluid.x2, self.fluid.u, self.v, dt)
+        self.drifted = True
 
     def save(self) -> None:
         self._saved = [a.copy() for a in (*self.fluid, self.more, self.rates, self.lap, self.f_wall, self.impulse)]

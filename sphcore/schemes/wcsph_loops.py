@@ -1,10 +1,10 @@
 r"""Jitted loops of the `wcsph` model (`sphcore.schemes.wcsph`): wall states, rates, drift.
 
-They run over the kernel tables of `particle_loops` (`Table`: e_ab at every candidate
-of the column spans of each target, sorted sources, no index array; built once per
-position by `particles.Neighbours`), so each evaluation of a leap-frog step recomputes
-only the separations (d1, d2) = x_b - x_a, Morris's factor and the fields. Notation:
-m = rho0 V the particle mass (V = dx^2), W_ab = sigma h^-2 e_ab,
+They run over the kernel tables of `particle_loops` (e_ab at every candidate of the
+column spans of each target, sorted sources, no index array; the fluid pairs in the
+half table, each pair once; tabulated after every drift by `particles.Neighbours`), so
+each evaluation of a leap-frog step recomputes only the separations (d1, d2) = x_b - x_a
+and the fields. Notation: m = rho0 V the particle mass (V = dx^2), W_ab = sigma h^-2 e_ab,
 grad_a W_ab = G e_ab (x_b - x_a) with G = 2 sigma/h^4, e_ab = 0 beyond the cutoff.
 
 Wall points w (fixed lattices or ASM ghosts), Adami, Hu & Adams 2012 eq. (27)-(28),
@@ -35,12 +35,17 @@ TAKR (Gamma_a = sigma V h^-2 sum_f e_af), the same for v; and the continuity equ
     drho_a/dt = m sum_b (v_a - v_b) . grad_a W_ab.
 
 With rho = rho0 the viscous term is the particle model's to the last bit of its
-formula. Every pair's pressure and viscous force on a is minus the one on b (TAKR's
-renormalisation aside), so the fluid's x1 momentum changes by the body force and the
-wall pairs' forces only; `rates` writes the wall pairs' x1 forces per particle
-(friction: viscous; pressure) for that balance. Every parallel loop writes only its
-own particle's entries, arrays written are arguments of their own, and the loops
-index slices from 0 (`particle_loops` SLICE_NOTE).
+formula. Every fluid pair's terms are a symmetric factor times an antisymmetric one:
+the pressure force q_ab (x_b - x_a) with q_ab = e_ab (1/rho_a^2 + 1/rho_b^2) pbar_ab, the
+viscous s_ab (u_b - u_a) with s_ab = e_ab m_ab/(rho_a rho_b), and the continuity term
+e_ab (v_a - v_b) . (x_b - x_a), the same for both; so the half table computes each once,
+adds it to a and to b (negated, but for the continuity term), and a's viscous sum is
+rho_a sum_b s_ab (u_b - u_a) (`particle_loops` module doc). The fluid's x1 momentum
+therefore changes by the body force and the wall pairs' forces only (TAKR's
+renormalisation aside); `rates` writes the wall pairs' x1 forces per particle (friction:
+viscous; pressure) for that balance. Every parallel loop writes only its own particle's
+or block's entries, arrays written are arguments of their own, and the loops index
+slices from 0 (`particle_loops` SLICE_NOTE).
 """
 from __future__ import annotations
 
@@ -49,10 +54,11 @@ import collections
 import numba
 from numba import prange
 
-from .particle_loops import FAST, morris, wrap
+from .particle_loops import FAST
 
 #: mass m, gradient constant G = 2 sigma/h^4, Laplacian constant C, mu, rho0, body force g,
-#: c0^2, background pressure, Morris's c h^2, sigma V/h^2, extension coefficients (`Extension.as_numba`)
+#: c0^2, background pressure, Morris's c h^2 (in the tables' wv), sigma V/h^2, extension coefficients
+#: (`Extension.as_numba`)
 Consts = collections.namedtuple("Consts", "m G C mu rho0 g c2 p_bg reg_h2 gamma_scale coef")
 
 
@@ -88,44 +94,107 @@ def wall_states(pw, rhow, valu, valv, walls, fx1, u, v, rho, p, ws, grid, wc):
         valv[b] = -k_mirror * v_mirror - k_shepard * v_shepard
 
 
+#: the rows of the fluid pairs' block buffer (`fluid_rates`): pressure force along x1 and x2,
+#: viscous sums of u and v, continuity
+PU, PV, SU, SV, CONT = range(5)
+
+
 @numba.njit(parallel=True, fastmath=FAST, error_model="numpy", cache=True)
-def rates(du, dv, drho, lap, f_fric, f_press, fluid, v, rho, p, inv, walls, valu, valv, pw, rhow, inv_w, ff, fw,
-          grid, wc):
+def fluid_rates(buf, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, wc):
+    """The fluid pairs' sums from the half table ff (w = e, wv = e m_ab), into the rows of buf
+    (PU .. CONT) by blocks (`particle_loops` module doc): sum_b q_ab d, sum_b s_ab (u_b - u_a),
+    the same for v, and sum_b e_ab (v_b - v_a) . d, d = x_b - x_a (module doc; `rates` negates
+    the last). The pressures are computed here from the densities, 1/rho^2 from 1/rho (inv[0]):
+    fewer loads in the loop that bounds the step."""
+    c2, rho0, p_bg = wc.c2, wc.rho0, wc.p_bg
+    for c in prange(blocks.part.shape[0]):
+        buf[:, blocks.part[c, 0]:blocks.end[c]] = 0.0
+        for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
+            xa, ya, ua, va, ra = x1[a], x2[a], u[a], v[a], rho[a]
+            pa = c2 * (ra - rho0) + p_bg
+            ia = inv[0, a]
+            ia2 = ia * ia
+            pu = 0.0
+            pv = 0.0
+            su = 0.0
+            sv = 0.0
+            cont = 0.0
+            k = offs[a]
+            for o in range(span.shape[1]):
+                first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
+                m = end - first
+                shift = grid.vshift[span[a, o, 3]]
+                xs, ys, us, vs, rs, i1 = (x1[first:end], x2[first:end], u[first:end], v[first:end], rho[first:end],
+                                          inv[0, first:end])
+                es, evs = w[k:k + m], wv[k:k + m]
+                bpu, bpv, bsu, bsv, bc = (buf[PU, bb:bb + m], buf[PV, bb:bb + m], buf[SU, bb:bb + m],
+                                          buf[SV, bb:bb + m], buf[CONT, bb:bb + m])
+                for j in range(m):
+                    e = es[j]
+                    d1 = xs[j] + shift - xa
+                    d2 = ys[j] - ya
+                    rb = rs[j]
+                    ib = i1[j]
+                    pb = c2 * (rb - rho0) + p_bg
+                    q = e * (ia2 + ib * ib) * (rb * pa + ra * pb) / (ra + rb)
+                    s = evs[j] * (ia * ib)
+                    dua = us[j] - ua
+                    dva = vs[j] - va
+                    tpu = q * d1
+                    tpv = q * d2
+                    tsu = s * dua
+                    tsv = s * dva
+                    tc = e * (dua * d1 + dva * d2)
+                    pu += tpu
+                    pv += tpv
+                    su += tsu
+                    sv += tsv
+                    cont += tc
+                    bpu[j] -= tpu
+                    bpv[j] -= tpv
+                    bsu[j] -= tsu
+                    bsv[j] -= tsv
+                    bc[j] += tc
+                k += m
+            own = blocks.part[c, 0] + a - blocks.colstart[c]
+            buf[PU, own] += pu
+            buf[PV, own] += pv
+            buf[SU, own] += su
+            buf[SV, own] += sv
+            buf[CONT, own] += cont
+
+
+@numba.njit(cache=True)
+def part_sums(buf, home):
+    """The rows PU .. CONT of one particle's sums from the block buffer (`particle_loops.part_sum`)."""
+    pu = pv = su = sv = cont = 0.0
+    for o in range(home.shape[0]):
+        i = home[o]
+        pu += buf[PU, i]
+        pv += buf[PV, i]
+        su += buf[SU, i]
+        sv += buf[SV, i]
+        cont += buf[CONT, i]
+    return pu, pv, su, sv, cont
+
+
+@numba.njit(parallel=True, fastmath=FAST, error_model="numpy", cache=True)
+def rates(du, dv, drho, lap, f_fric, f_press, buf, blocks, fluid, v, rho, p, inv, gsum, walls, valu, valv, pw,
+          rhow, inv_w, fw, grid, wc):
     """du/dt, dv/dt, drho/dt (continuity), mu <Lap u> and the wall pairs' x1 forces
-    (friction, pressure) on every fluid particle, from the tables ff and fw (module doc);
-    inv, inv_w = (1/rho, 1/rho^2) of the fluid and the wall points."""
+    (friction, pressure) on every fluid particle: the fluid pairs' sums from the buffer of
+    `fluid_rates`, the wall pairs' from the table fw (module doc); inv, inv_w = (1/rho, 1/rho^2)
+    of the fluid and the wall points, gsum = sum_f e_af (TAKR)."""
     tak, beta_max, renorm = wc.coef[3], wc.coef[4], wc.coef[5]
     x1, x2, u = fluid.x1, fluid.x2, fluid.u
-    m, G, reg_h2 = wc.m, wc.G, wc.reg_h2
+    m, G = wc.m, wc.G
     for a in prange(x1.shape[0]):
         xa, ya, ua, va, ra, pa = x1[a], x2[a], u[a], v[a], rho[a], p[a]
         ia2 = inv[1, a]
-        # fluid pairs: pressure (pu, pv), viscous (su, sv), continuity (c)
-        pu = 0.0
-        pv = 0.0
-        su = 0.0
-        sv = 0.0
-        c = 0.0
-        k = ff.offs[a]
-        for o in range(ff.span.shape[1]):
-            first, end = ff.span[a, o, 0], ff.span[a, o, 1]
-            shift = grid.vshift[ff.span[a, o, 2]]
-            xs, ys, us, vs = x1[first:end], x2[first:end], u[first:end], v[first:end]
-            rs, ps, i1, i2 = rho[first:end], p[first:end], inv[0, first:end], inv[1, first:end]
-            es = ff.w[k:k + end - first]
-            for j in range(end - first):
-                e = es[j]
-                d1 = xs[j] + shift - xa
-                d2 = ys[j] - ya
-                rb = rs[j]
-                q = e * (ia2 + i2[j]) * (rb * pa + ra * ps[j]) / (ra + rb)
-                pu += q * d1
-                pv += q * d2
-                wv = e * morris(d1 * d1 + d2 * d2, reg_h2) * i1[j]
-                su += wv * (us[j] - ua)
-                sv += wv * (vs[j] - va)
-                c += e * ((ua - us[j]) * d1 + (va - vs[j]) * d2)
-            k += end - first
+        pu, pv, su, sv, c = part_sums(buf, blocks.home[a])
+        su *= ra
+        sv *= ra
+        c = -c
         # wall pairs: the same, with the wall states and the extension's values
         wpu = 0.0
         wpv = 0.0
@@ -135,12 +204,13 @@ def rates(du, dv, drho, lap, f_fric, f_press, fluid, v, rho, p, inv, walls, valu
             k = fw.offs[a]
             for o in range(fw.span.shape[1]):
                 first, end = fw.span[a, o, 0], fw.span[a, o, 1]
+                n = end - first
                 shift = grid.vshift[fw.span[a, o, 2]]
                 xs, ys, ubs, dbs, yws = (walls.x1[first:end], walls.x2[first:end], walls.ub[first:end],
                                          walls.db[first:end], walls.yw[first:end])
                 vus, vvs, rs, ps = valu[first:end], valv[first:end], rhow[first:end], pw[first:end]
-                i1, i2, es = inv_w[0, first:end], inv_w[1, first:end], fw.w[k:k + end - first]
-                for j in range(end - first):
+                i1, i2, es, evs = inv_w[0, first:end], inv_w[1, first:end], fw.w[k:k + n], fw.wv[k:k + n]
+                for j in range(n):
                     e = es[j]
                     d1 = xs[j] + shift - xa
                     d2 = ys[j] - ya
@@ -149,14 +219,14 @@ def rates(du, dv, drho, lap, f_fric, f_press, fluid, v, rho, p, inv, walls, valu
                     wpu += q * d1
                     wpv += q * d2
                     beta = min(beta_max, 1.0 + dbs[j] / abs(ya - yws[j]))
-                    wv = e * morris(d1 * d1 + d2 * d2, reg_h2) * i1[j]
+                    wv = evs[j] * i1[j]
                     tu = vus[j] + tak * ((1.0 - beta) * ua + beta * ubs[j]) - ua
                     tv = vvs[j] + tak * (1.0 - beta) * va - va
                     wsu += wv * tu if e > 0.0 else 0.0  # beyond the cutoff beta may not be finite
                     wsv += wv * tv if e > 0.0 else 0.0
                     c += e * ((ua - ubs[j]) * d1 + va * d2)
-                k += end - first
-        norm = wc.mu * wc.C * wc.rho0 / (1.0 + renorm * (wc.gamma_scale * ff.gsum[a] - 1.0))
+                k += n
+        norm = wc.mu * wc.C * wc.rho0 / (1.0 + renorm * (wc.gamma_scale * gsum[a] - 1.0))
         lap[a] = norm * (su + wsu)
         du[a] = -m * G * (pu + wpu) + lap[a] * inv[0, a] + wc.g
         dv[a] = -m * G * (pv + wpv) + norm * (sv + wsv) * inv[0, a]
@@ -166,8 +236,8 @@ def rates(du, dv, drho, lap, f_fric, f_press, fluid, v, rho, p, inv, walls, valu
 
 
 @numba.njit(parallel=True, cache=True)
-def drift(x1, x2, u, v, dt, period):
-    """x1 += dt u (wrapped into [0, period)), x2 += dt v."""
+def drift(x1, x2, u, v, dt):
+    """x1 += dt u, x2 += dt v (x1 is wrapped when the neighbour list is rebuilt)."""
     for a in prange(x1.shape[0]):
-        x1[a] = wrap(x1[a] + dt * u[a], period)
+        x1[a] += dt * u[a]
         x2[a] += dt * v[a]

@@ -1,0 +1,163 @@
+"""The particle step's fast path (Verlet list with a skin, each fluid pair once) against the step
+it replaced (benchmarks/previous_step.py: 8f25100's tables of every ordered pair after every drift).
+
+Most checks use gradP = -3, mu = 1.3 (not the paper's values) so nothing hides behind the defaults.
+"""
+import sys
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+
+from sphcore import RunParams, extensions, integrators, kernels, scenes, slip
+from sphcore.schemes import particle_loops as lk
+from sphcore.schemes import particles as lg
+from sphcore.schemes import wcsph
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the benchmarks package, beside sphcore
+from benchmarks import previous_step  # noqa: E402
+
+PHYS = dict(gradp=-3.0, mu=1.3)
+
+
+def models(model, ext, **kw):
+    """The fast model and 8f25100's for the same parameters, and the leap-frog dt."""
+    p = RunParams(scheme="lagrangian", model=model, extension=ext, hdx=2.0, seed=2, **{**PHYS, **kw})
+    scene, kernel, e = scenes.from_params(p), kernels.make(p.kernel, p.kernel_dim, p.support), extensions.get(ext)
+    if model == "particles":
+        fast = lg.ParticleModel(lg.build(p, kernel, e, scene), p.mu, scene.gradp, scene)
+        old = previous_step.PreviousParticles(previous_step.lattice(p, kernel, e, scene), p.mu, scene.gradp, scene)
+    else:
+        fast = wcsph.build(p, kernel, e, scene)
+        old = previous_step.PreviousWCSPH(previous_step.lattice(p, kernel, e, scene), p, scene)
+    return fast, old, integrators.leapfrog_step(fast, p, scene)[0], scene
+
+
+def leapfrog(model, dt, steps):
+    """The `leapfrog` integrator's primitives, in its order."""
+    for _ in range(steps):
+        model.kick(0.5 * dt)
+        model.drift(dt)
+        model.evaluate()
+        model.kick(0.5 * dt)
+        model.evaluate()
+
+
+def by_id(model, values):
+    out = np.empty_like(values)
+    out[model.fluid.ids] = values
+    return out
+
+
+def wall_slip(model, scene):
+    u = model.layers()[0]
+    return 0.5 * sum(slip.apply(f, u) - ub for f, ub in zip(model.walls, (scene.u_bottom, scene.u_top)))
+
+
+def test_exp_neg_is_within_one_ulp():
+    """Against exp in 80-bit long double, over the whole range the pair loops use."""
+    if np.finfo(np.longdouble).eps > 1e-18:
+        pytest.skip("no extended precision long double to measure against")
+
+    @numba.njit
+    def apply(x, out):
+        for i in range(x.size):
+            out[i] = lk.exp_neg(x[i])
+
+    rng = np.random.default_rng(0)
+    x = np.concatenate([lk.EXP_MIN * rng.random(200_000), -10.0 * rng.random(200_000),
+                        [0.0, -1e-300, lk.EXP_MIN, -9.0, -np.log(2) / 2, -np.log(2)]])
+    out = np.empty_like(x)
+    apply(x, out)
+    exact = np.exp(x.astype(np.longdouble))
+    ulps = np.abs(out - exact) / np.spacing(exact.astype(np.float64))
+    assert np.max(ulps) <= 1.0
+    assert out[x.size - 6] == 1.0  # e^0
+
+
+CASES = [(model, ext, jitter) for model in ("particles", "wcsph") for ext in ("U0M", "ASM", "TAK", "ADAMI", "TAKR")
+         for jitter in (0.0, 0.3)]
+
+
+@pytest.mark.parametrize("model, ext, jitter", CASES)
+def test_slip_and_profile_equal_the_previous_step(model, ext, jitter):
+    """60 steps at h = 1/15 (14 x 30 particles), on the lattice and off it: the Verlet list is
+    rebuilt several times and reused in between; slip, layer profile, every particle's u (and
+    wcsph's v and rho) agree to 1e-12 of the velocity scale, and both count the same pairs."""
+    fast, old, dt, scene = models(model, ext, h=1 / 15, L1=0.5, jitter=jitter)
+    leapfrog(fast, dt, 60)
+    leapfrog(old, dt, 60)
+    u_scale = abs(scene.gradp) / (8 * scene.mu)
+    assert 2 <= fast.neighbours.rebuilds < 60
+    assert abs(wall_slip(fast, scene) - wall_slip(old, scene)) <= 1e-12 * u_scale
+    (u, lap, u_std), (u_old, lap_old, u_std_old) = fast.layers(), old.layers()
+    assert np.max(np.abs(u - u_old)) <= 1e-12 * u_scale
+    assert np.max(np.abs(lap - lap_old)) <= 1e-12 * np.max(np.abs(lap_old))
+    assert np.max(np.abs(u_std - u_std_old)) <= 1e-12 * u_scale
+    assert np.max(np.abs(by_id(fast, fast.fluid.u) - by_id(old, old.fluid.u))) <= 1e-12 * u_scale
+    if model == "wcsph":
+        assert np.max(np.abs(by_id(fast, fast.v) - by_id(old, old.v))) <= 1e-12 * u_scale
+        assert np.max(np.abs(by_id(fast, fast.rho) - by_id(old, old.rho))) <= 1e-12 * fast.rho0
+        assert abs(fast.momentum() - old.momentum()) <= 1e-12 * abs(old.momentum())
+    assert fast.pairs == old.pairs
+
+
+@pytest.mark.parametrize("model", ["particles", "wcsph"])
+@pytest.mark.parametrize("ext, kw", [("ADAMI", dict(regulariser=0.01, jitter=0.3)),
+                                     ("TAKR", dict(regulariser=0.01, jitter=0.2)),
+                                     ("ASM", dict(h=1 / 10, L1=0.2, jitter=0.3)),  # the strip narrower than the kernel
+                                     ("U0M", dict(gradp=-9.8, mu=0.744, jitter=0.3))])  # the paper's values
+def test_the_previous_step_is_matched_with_other_options(model, ext, kw):
+    """Morris's regulariser (e and e m_ab in two tables where the kernel sums are needed), a strip
+    of period 0.2 < 2 R h (several images of a particle in one neighbour list), the paper's values."""
+    kw = {"h": 1 / 15, "L1": 0.5, **kw}
+    fast, old, dt, scene = models(model, ext, **kw)
+    leapfrog(fast, dt, 100)
+    leapfrog(old, dt, 100)
+    u_scale = abs(scene.gradp) / (8 * scene.mu)
+    assert fast.neighbours.rebuilds >= 2
+    assert abs(wall_slip(fast, scene) - wall_slip(old, scene)) <= 1e-12 * u_scale
+    assert np.max(np.abs(fast.layers()[0] - old.layers()[0])) <= 1e-12 * u_scale
+    assert np.max(np.abs(by_id(fast, fast.fluid.u) - by_id(old, old.fluid.u))) <= 1e-12 * u_scale
+    assert fast.pairs == old.pairs
+
+
+@pytest.mark.parametrize("ext", ["U0M", "ASM"])
+def test_a_reused_list_gives_what_a_rebuilt_one_gives(ext):
+    """After drifts within the skin the list is not rebuilt; the tables it gives are those of a
+    list built at the new positions (same pairs, same Laplacian to rounding)."""
+    fast, _, dt, _ = models("particles", ext, h=1 / 15, L1=0.5, jitter=0.3)
+    nb = fast.neighbours
+    rebuilds = nb.rebuilds
+    fast.kick(0.5 * dt)
+    fast.drift(dt)
+    fast.evaluate()
+    assert nb.rebuilds == rebuilds  # one step moves far less than the skin
+    lap_reused, pairs_reused = by_id(fast, fast.lap), nb.pairs
+    fast.moved = True  # as after a restore: rebuild at the current positions
+    fast.evaluate()
+    assert nb.rebuilds == rebuilds + 1 and nb.pairs == pairs_reused
+    assert np.max(np.abs(by_id(fast, fast.lap) - lap_reused)) <= 1e-13 * np.max(np.abs(lap_reused))
+
+
+def test_the_list_is_rebuilt_when_the_skin_is_used_up():
+    """A drift that changes some pair distance by more than the skin rebuilds the list; x1 is
+    continued between rebuilds and wrapped into [0, P) by the rebuild."""
+    fast, _, _, _ = models("particles", "U0M", h=1 / 15, L1=0.5)
+    nb, lat = fast.neighbours, fast.lat
+    rebuilds = nb.rebuilds
+    fast.fluid.u[:] = 0.0
+    fast.fluid.u[fast.fluid.ids == 0] = 1.0  # one particle moves, the others stay
+    fast.drift(0.4 * lat.skin)
+    fast.evaluate()
+    assert nb.rebuilds == rebuilds  # its distances changed by at most 0.4 skin
+    fast.drift(0.7 * lat.skin)
+    fast.evaluate()
+    assert nb.rebuilds == rebuilds + 1
+    fast.fluid.u[:] = 1.0  # a translation of the whole fluid changes no fluid pair but every wall pair
+    fast.drift(lat.grid.period - 0.5 * lat.dx)
+    assert np.max(fast.fluid.x1) > lat.grid.period  # continued, not wrapped
+    fast.evaluate()
+    assert nb.rebuilds == rebuilds + 2
+    assert np.all((fast.fluid.x1 >= 0) & (fast.fluid.x1 < lat.grid.period))
