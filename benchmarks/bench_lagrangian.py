@@ -3,9 +3,10 @@ r"""Pair-loop throughput of the `lagrangian` scheme: numba at 1 and 2 threads vs
 One evaluation of mu <Lap u> (eq. 3 with the extension's wall values,
 `sphcore.schemes.particles.Neighbours`) is timed at h = 1/40 and 1/80 (hdx = 2,
 L1 = 1) on a sheared state (rows shifted by random fractions of dx, u = u* plus
-noise), so no lattice symmetry helps: at new positions (cell sort, kernel
-tables, wall values, pair sums: the first evaluation of a leap-frog step) and
-from the tables (wall values, pair sums: the second one). The baseline is the
+noise), so no lattice symmetry helps: at new positions (the Verlet list rebuilt:
+cell sort and spans; kernel tables, wall values, pair sums) and from the tables
+(wall values, pair sums: the second evaluation of a leap-frog step). A step's
+first evaluation usually keeps the list (`benchmarks.bench_particles` times whole steps). The baseline is the
 same formula over the same pairs in vectorised numpy (gather, np.exp,
 np.bincount); its pair list comes from a k-d tree built outside the timing, so
 numpy is *not* charged for the neighbour search while numba is. Both must agree
@@ -38,7 +39,9 @@ from sphcore.schemes import particle_loops as lk
 
 OUT = Path("results/reports/bench_lagrangian.md")
 H = (1 / 40, 1 / 80)
-SPLITS = {"cells >= R h": (1, 1), "cells R h/2 x R h/3": (2, 3), "cells R h/2 x R h/12 (default)": lg.CELL_SPLIT}
+#: cells at least reach/s1 x reach/s2, reach = R h + the Verlet skin
+SPLITS = {"cells >= reach": (1, 1), "cells reach/2 x reach/3": (2, 3), "cells reach/2 x reach/12 (default)": lg.CELL_SPLIT,
+          "cells reach/3 x reach/12": (3, 12)}
 
 
 @dataclasses.dataclass
@@ -53,7 +56,7 @@ class Case:
     mu: float
 
     def evaluate(self) -> int:
-        """At new positions: sort, tabulate, evaluate."""
+        """At new positions: rebuild the Verlet list (sort, spans), tabulate, evaluate."""
         self.neighbours.refresh(self.fluid, self.walls)
         return self.reevaluate()
 
@@ -160,8 +163,9 @@ def table(rows: list[dict], ext_name: str, repeats: int, load: float) -> str:
         f"One evaluation of mu <Lap u>, best of {repeats}; `{platform.processor() or platform.machine()}`, "
         f"{os.cpu_count()} CPUs (1-min load average {load:.2f} before the run: other processes share "
         f"them), numba {numba.__version__}, numpy {np.__version__}. "
-        "numba at new positions includes the cell sort, the kernel tables and the wall values, from the "
-        "tables the wall values; numpy is given the pair list (its neighbour search is not timed). "
+        "numba at new positions includes the rebuild of the Verlet list (cell sort, spans), the kernel tables and "
+        "the wall values, from the tables the wall values; numpy is given the pair list (its neighbour search is "
+        "not timed). "
         "Pairs: fluid-fluid and fluid-wall within the cutoff, self excluded.",
         "",
         "| h | particles | pairs | code | threads | time (ms) | pairs/s | pairs/s/thread "

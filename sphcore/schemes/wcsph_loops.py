@@ -123,7 +123,7 @@ def fluid_rates(buf, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, wc
             for o in range(span.shape[1]):
                 first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
                 m = end - first
-                shift = grid.vshift[span[a, o, 3]]
+                dx = grid.vshift[span[a, o, 3]] - xa  # d1 = x1_b + shift - x1_a
                 xs, ys, us, vs, rs, i1 = (x1[first:end], x2[first:end], u[first:end], v[first:end], rho[first:end],
                                           inv[0, first:end])
                 es, evs = w[k:k + m], wv[k:k + m]
@@ -131,7 +131,7 @@ def fluid_rates(buf, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, wc
                                           buf[SV, bb:bb + m], buf[CONT, bb:bb + m])
                 for j in range(m):
                     e = es[j]
-                    d1 = xs[j] + shift - xa
+                    d1 = xs[j] + dx
                     d2 = ys[j] - ya
                     rb = rs[j]
                     ib = i1[j]
