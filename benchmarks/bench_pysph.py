@@ -109,13 +109,18 @@ def sphcore_params(scene: str, regulariser: float, threads: int) -> RunParams:
 
 
 def run_sphcore(p: RunParams, steps: int) -> dict:
-    """`sphcore.run` of p for exactly `steps` steps: ms per step, the result, the load before and after."""
+    """`sphcore.run` of p for exactly `steps` steps: ms per step, the result, the load before and after;
+    and the process CPU ms per step, from the CPU time of this run less that of a one-step run."""
+    c0 = time.process_time()
     dt = sphcore.run(p.replace(t_max=1e-9)).dt
+    c1 = time.process_time()
     before = loadavg()
     r = sphcore.run(p.replace(t_max=steps * dt * (1 - 1e-9)))
+    c2 = time.process_time()
     if r.steps != steps:
         raise AssertionError(f"sphcore took {r.steps} steps, not {steps}")
     return {"ms": 1e3 * r.wall_time_s / r.steps, "load": (before, loadavg()), "result": r,
+            "cpu_ms": 1e3 * ((c2 - c1) - (c1 - c0)) / (steps - 1),
             "ordered": 2 * r.pairs / (2 * r.steps + 1), "evals": 2}  # the model's first evaluation counted too
 
 
@@ -166,6 +171,7 @@ def run_pysph(scene: str, threads: int, steps: int, dt: float, regulariser: floa
         data = json.loads(out.read_text())
     evals = data["integrator"]["evaluations_per_step_counted"]
     return {"ms": data["ms_per_step"]["mean"], "load": (before, after), "peer": data,
+            "cpu_ms": data["cpu_ms_per_step"]["mean"],
             "ordered": evals * data["pairs_per_evaluation"], "evals": evals}
 
 
@@ -273,6 +279,12 @@ def table(res: dict, steps: int, repeats: int, regulariser: float, trial_steps: 
                          f"| leap-frog, {s['nnps']}, {py['peer']['nnps']['domain_n_layers']:g} ghost layer(s), "
                          f"{mode} | {fmt_load(sp['load'])} | {fmt_load(py['load'])} | {a['dslip']:.1e} "
                          f"| {a['dprofile']:.1e} |")
+    lines += ["", "The same runs' process CPU time per step (1 thread; on a shared machine it counts only the time "
+              "the process ran, not the time it waited for a core): "
+              + "; ".join(f"{scene} sphcore {s['rows'][1]['sphcore']['cpu_ms']:.2f} ms, PySPH "
+                          f"{s['rows'][1]['pysph']['cpu_ms']:.1f} ms "
+                          f"({s['rows'][1]['pysph']['cpu_ms'] / s['rows'][1]['sphcore']['cpu_ms']:.1f}x)"
+                          for scene, s in res.items()) + "."]
     lines += ["", "Slip and profile differences after the same steps (1 thread); the schemes differ (sphcore "
               "kick-drift-kick, PySPH drift-kick-drift), so they agree to the schemes' O(dt) difference in the "
               "transient:", "",

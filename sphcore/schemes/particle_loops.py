@@ -388,38 +388,63 @@ def kernel_table(w, wv, gsum, cnt, offs, span, targets, tx1, tx2, sx1, sx2, grid
         cnt[i] = n
 
 
-@numba.njit(parallel=True, fastmath=FAST, cache=True)
-def half_kernel_table(w, wv, buf, cnt, offs, span, x1, x2, grid, blocks, kc, reg_h2, separate, sums):
-    """The half table (module doc) of the fluid: w = e_ab, 0 beyond the cutoff, and e_ab m_ab
-    (`weights`), cnt_a = the pairs a owns within the cutoff; with `sums`, buf: the parts of
-    sum_b e_ab (`kernel_sums`; w must then hold e alone: reg_h2 = 0 or `separate`)."""
+@numba.njit(fastmath=FAST, cache=True)
+def block_sums(buf, c, w, u, offs, span, blocks):
+    """Block c's parts (module doc) of sum_b w_ab (u_b - u_a), antisymmetric: the pair's term to a
+    and, negated, to b; with u empty, of sum_b w_ab, symmetric (the same term to both)."""
+    buf[blocks.part[c, 0]:blocks.end[c]] = 0.0
+    for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
+        k = offs[a]
+        s = 0.0
+        for o in range(span.shape[1]):
+            first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
+            m = end - first
+            ws, bs = w[k:k + m], buf[bb:bb + m]
+            if u.shape[0] == 0:
+                for j in range(m):
+                    s += ws[j]
+                    bs[j] += ws[j]
+            else:
+                ua = u[a]
+                us = u[first:end]
+                for j in range(m):
+                    t = ws[j] * (us[j] - ua)
+                    s += t
+                    bs[j] -= t
+            k += m
+        buf[blocks.part[c, 0] + a - blocks.colstart[c]] += s
+
+
+@numba.njit(fastmath=FAST, cache=True)
+def block_table(c, w, wv, cnt, offs, span, x1, x2, grid, blocks, kc, reg_h2, separate):
+    """Block c's rows of the half table (module doc): w = e_ab, 0 beyond the cutoff, and e_ab m_ab
+    (`weights`), cnt_a = the pairs a owns within the cutoff."""
+    a0, a1 = blocks.colstart[c], blocks.colstart[c + 1]
+    for a in range(a0, a1):
+        xa, ya = x1[a], x2[a]
+        k = offs[a]
+        n = 0
+        for o in range(span.shape[1]):
+            first, end = span[a, o, 0], span[a, o, 1]
+            shift = grid.vshift[span[a, o, 3]]
+            n += span_r2(w[k:k + end - first], x1[first:end], x2[first:end], shift, xa, ya, kc.cut2)
+            k += end - first
+        cnt[a] = n
+    weights(w[offs[a0]:offs[a1]], wv[offs[a0]:offs[a1]], kc, reg_h2, separate)
+
+
+@numba.njit(parallel=True, cache=True)
+def half_kernel_table(w, wv, buf, cnt, offs, span, x1, x2, grid, blocks, kc, reg_h2, separate, sums, u, ubuf):
+    """The half table (module doc) of the fluid (`block_table`). With `sums`, buf: the parts of
+    sum_b e_ab (`kernel_sums`; w must then hold e alone: reg_h2 = 0 or `separate`). With u not
+    empty, ubuf: the parts of `fluid_sums` of u, while the block's table is still in cache."""
+    empty = u[:0]
     for c in prange(grid.nc1):
-        a0, a1 = blocks.colstart[c], blocks.colstart[c + 1]
-        for a in range(a0, a1):
-            xa, ya = x1[a], x2[a]
-            k = offs[a]
-            n = 0
-            for o in range(span.shape[1]):
-                first, end = span[a, o, 0], span[a, o, 1]
-                shift = grid.vshift[span[a, o, 3]]
-                n += span_r2(w[k:k + end - first], x1[first:end], x2[first:end], shift, xa, ya, kc.cut2)
-                k += end - first
-            cnt[a] = n
-        weights(w[offs[a0]:offs[a1]], wv[offs[a0]:offs[a1]], kc, reg_h2, separate)
-        if not sums:
-            continue
-        buf[blocks.part[c, 0]:blocks.end[c]] = 0.0
-        for a in range(a0, a1):
-            k = offs[a]
-            g = 0.0
-            for o in range(span.shape[1]):
-                first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
-                es, gs = w[k:k + end - first], buf[bb:bb + end - first]
-                for j in range(end - first):
-                    g += es[j]
-                    gs[j] += es[j]
-                k += end - first
-            buf[blocks.part[c, 0] + a - blocks.colstart[c]] += g
+        block_table(c, w, wv, cnt, offs, span, x1, x2, grid, blocks, kc, reg_h2, separate)
+        if sums:
+            block_sums(buf, c, w, empty, offs, span, blocks)
+        if u.shape[0]:
+            block_sums(ubuf, c, wv, u, offs, span, blocks)
 
 
 @numba.njit(cache=True)
@@ -483,25 +508,11 @@ def wall_values(val, walls, u, shep, coef):
         val[b] = k_wall * walls.ub[b] - k_mirror * mirror - k_shepard * shepard
 
 
-@numba.njit(parallel=True, fastmath=FAST, cache=True)
+@numba.njit(parallel=True, cache=True)
 def fluid_sums(buf, u, wv, offs, span, blocks):
     """The parts of sum_b wv_ab (u_b - u_a) over the fluid from the half table (module doc)."""
     for c in prange(blocks.part.shape[0]):
-        buf[blocks.part[c, 0]:blocks.end[c]] = 0.0
-        for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
-            ua = u[a]
-            k = offs[a]
-            s = 0.0
-            for o in range(span.shape[1]):
-                first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
-                m = end - first
-                us, ws, bs = u[first:end], wv[k:k + m], buf[bb:bb + m]
-                for j in range(m):
-                    t = ws[j] * (us[j] - ua)
-                    s += t
-                    bs[j] -= t
-                k += m
-            buf[blocks.part[c, 0] + a - blocks.colstart[c]] += s
+        block_sums(buf, c, wv, u, offs, span, blocks)
 
 
 @numba.njit(parallel=True, cache=True)

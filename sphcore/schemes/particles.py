@@ -214,22 +214,27 @@ class Neighbours:
         self.fw = _table(n, (2 * K1 + 1, 3), self.separate)
         self.ws = _table(n_walls if self.shepard else 0, (2 * K1 + 1, 3), False)
         self.blocks = None
-        self.buf = np.empty(0)  # the half table's block buffers (`particle_loops.Blocks`)
+        self.buf = np.empty(0)  # the half table's block buffers (`particle_loops.Blocks`): kernel sums
+        self.ubuf = np.empty(0)  # and the fluid sums of u
+        self.sums_ready = False  # ubuf holds the sums of the current u (`tabulate`)
         self.fw_targets = self.ws_targets = np.empty(0, np.int64)  # the targets of fw, ws with candidates
         self.x_ref = np.empty((2, n))  # the fluid's positions at the last rebuild
         self.pairs = 0  # fluid pairs (self excluded) and fluid-wall pairs of the current tables
         self.rebuilds = 0
 
-    def refresh(self, fluid: Fluid, walls: Walls, more: np.ndarray | None = None) -> None:
-        """Rebuild the list at the current positions and tabulate the kernel."""
+    def refresh(self, fluid: Fluid, walls: Walls, more: np.ndarray | None = None, sums: bool = False,
+                fluid_table: bool = True) -> None:
+        """Rebuild the list at the current positions and tabulate the kernel (`tabulate`)."""
         self.rebuild(fluid, walls, more)
-        self.tabulate(fluid, walls)
+        self.tabulate(fluid, walls, sums, fluid_table)
 
-    def follow(self, fluid: Fluid, walls: Walls, more: np.ndarray | None = None) -> None:
-        """Tabulate the kernel at the drifted positions, rebuilding the list first if its skin is used up."""
+    def follow(self, fluid: Fluid, walls: Walls, more: np.ndarray | None = None, sums: bool = False,
+               fluid_table: bool = True) -> None:
+        """Tabulate the kernel at the drifted positions (`tabulate`), rebuilding the list first if its
+        skin is used up."""
         if lk.displacement_bound(fluid.x1, fluid.x2, self.x_ref[0], self.x_ref[1], self.lat.ghosts) > self.lat.skin:
             self.rebuild(fluid, walls, more)
-        self.tabulate(fluid, walls)
+        self.tabulate(fluid, walls, sums, fluid_table)
 
     def rebuild(self, fluid: Fluid, walls: Walls, more: np.ndarray | None = None) -> None:
         """Wrap x1, sort the fluid (and the rows of `more`) by cell in place, place the ASM ghosts
@@ -241,8 +246,8 @@ class Neighbours:
             lk.build_ghosts(walls, fluid, lat.layout)
             lk.sort_walls(walls, grid, self.wstart)
         self.blocks = lk.make_blocks(self.fstart, grid)
-        if self.buf.size < self.blocks.end[-1]:
-            self.buf = np.empty(self.blocks.end[-1])
+        if self.ubuf.size < self.blocks.end[-1]:
+            self.buf, self.ubuf = np.empty(self.blocks.end[-1]), np.empty(self.blocks.end[-1])
         self.ff = self._grown(self.ff, lk.half_spans(self.ff.offs, self.ff.span, fluid.x1, fluid.x2, self.fstart,
                                                      grid, self.blocks))
         self.fw = self._grown(self.fw, lk.spans(self.fw.offs, self.fw.span, fluid.x1, fluid.x2, walls.x1, walls.x2,
@@ -261,23 +266,36 @@ class Neighbours:
         w = np.empty(int(1.25 * size) + 64)
         return table._replace(w=w, wv=w if table.wv is table.w else np.empty(w.size))
 
-    def tabulate(self, fluid: Fluid, walls: Walls) -> None:
-        """The kernel tables at the current positions (the ASM ghosts follow their fluid particles)."""
+    def tabulate(self, fluid: Fluid, walls: Walls, sums: bool = False, fluid_table: bool = True) -> None:
+        """The kernel tables at the current positions (the ASM ghosts follow their fluid particles).
+        With `sums`, also the fluid pairs' sums of the fluid's current u, which the next `laplacian`
+        then uses (the table is read while in cache): u must not change in between. Without
+        `fluid_table` the half table of the fluid pairs is left to the caller, who fills it block
+        by block with `particle_loops.block_table` and then calls `count_pairs` (the wcsph model
+        does, with its first evaluation)."""
         lat = self.lat
         if lat.ghosts:
             lk.follow_ghosts(walls.x1, walls.x2, walls.db, walls, fluid)
         ff, fw, ws = self.ff, self.fw, self.ws
         reg_h2 = lat.kc.reg_h2
-        lk.half_kernel_table(ff.w, ff.wv, self.buf, ff.cnt, ff.offs, ff.span, fluid.x1, fluid.x2, lat.grid,
-                             self.blocks, lat.kc, reg_h2, self.separate, self.kernel_sums)
-        if self.kernel_sums:
-            lk.kernel_sums(ff.gsum, self.buf, self.blocks)
         lk.kernel_table(fw.w, fw.wv, fw.gsum, fw.cnt, fw.offs, fw.span, self.fw_targets, fluid.x1, fluid.x2,
                         walls.x1, walls.x2, lat.grid, lat.kc, reg_h2, self.separate)
         if self.shepard:
             lk.kernel_table(ws.w, ws.wv, ws.gsum, ws.cnt, ws.offs, ws.span, self.ws_targets, walls.x1, walls.x2,
                             fluid.x1, fluid.x2, lat.grid, lat.kc, 0.0, False)
-        self.pairs = 2 * int(ff.cnt.sum()) + int(fw.cnt.sum())
+        if not fluid_table:
+            return
+        lk.half_kernel_table(ff.w, ff.wv, self.buf, ff.cnt, ff.offs, ff.span, fluid.x1, fluid.x2, lat.grid,
+                             self.blocks, lat.kc, reg_h2, self.separate, self.kernel_sums,
+                             fluid.u if sums else fluid.u[:0], self.ubuf)
+        self.sums_ready = sums
+        if self.kernel_sums:
+            lk.kernel_sums(ff.gsum, self.buf, self.blocks)
+        self.count_pairs()
+
+    def count_pairs(self) -> None:
+        """The pairs of the current tables: fluid pairs (self excluded, both orders) and fluid-wall pairs."""
+        self.pairs = 2 * int(self.ff.cnt.sum()) + int(self.fw.cnt.sum())
 
     def laplacian(self, fluid: Fluid, walls: Walls, mu: float, lap: np.ndarray, val: np.ndarray | None = None) -> int:
         """mu <Lap u> of the fluid's u at the tabulated positions into lap; returns the pair count.
@@ -286,8 +304,10 @@ class Neighbours:
         if val is None:
             val = self.val
             lk.wall_values(val, walls, fluid.u, self.ws, lat.coef)
-        lk.fluid_sums(self.buf, fluid.u, self.ff.wv, self.ff.offs, self.ff.span, self.blocks)
-        lk.pair_sums(lap, self.buf, self.blocks, fluid, self.ff.gsum, walls, val, self.fw, lat.kc, lat.coef, mu)
+        if not self.sums_ready:
+            lk.fluid_sums(self.ubuf, fluid.u, self.ff.wv, self.ff.offs, self.ff.span, self.blocks)
+        self.sums_ready = False
+        lk.pair_sums(lap, self.ubuf, self.blocks, fluid, self.ff.gsum, walls, val, self.fw, lat.kc, lat.coef, mu)
         return self.pairs
 
 
@@ -371,9 +391,9 @@ class ParticleModel:
 
     def evaluate(self) -> None:
         if self.moved:
-            self.neighbours.refresh(self.fluid, self.wall_points)
+            self.neighbours.refresh(self.fluid, self.wall_points, sums=True)
         elif self.drifted:
-            self.neighbours.follow(self.fluid, self.wall_points)
+            self.neighbours.follow(self.fluid, self.wall_points, sums=True)
         self.moved = self.drifted = False
         self.pairs += self.neighbours.laplacian(self.fluid, self.wall_points, self.mu, self.lap)
 

@@ -143,12 +143,18 @@ class WCSPHModel:
 
     # -- the leap-frog primitives --------------------------------------------------------
     def evaluate(self) -> None:
-        nb, wc = self.neighbours, self.wc
-        if self.moved or self.drifted:
+        """The rates at the current state. The first evaluation after a drift tabulates the kernel
+        (`particles.Neighbours`); with the continuity equation it fills the fluid pairs' half table
+        block by block together with their sums (`wcsph_loops.table_and_rates`), summation density
+        needs the kernel sums first."""
+        nb, wc, grid = self.neighbours, self.wc, self.lat.grid
+        fresh = self.moved or self.drifted
+        fused = fresh and not self.summation
+        if fresh:
             if self.moved:
-                nb.refresh(self.fluid, self.wall_points, self.more)
+                nb.refresh(self.fluid, self.wall_points, self.more, fluid_table=not fused)
             else:
-                nb.follow(self.fluid, self.wall_points, self.more)
+                nb.follow(self.fluid, self.wall_points, self.more, fluid_table=not fused)
             self.moved = self.drifted = False
             if self.summation:
                 self.rho[:] = self.rho0 * wc.gamma_scale * (nb.ff.gsum + nb.fw.gsum)
@@ -156,19 +162,27 @@ class WCSPHModel:
         self.p_fluid += wc.p_bg
         pw, rhow, valu, valv = self.wall_state
         wk.wall_states(pw, rhow, valu, valv, self.wall_points, self.fluid.x1, self.fluid.u, self.v, self.rho,
-                       self.p_fluid, nb.ws, self.lat.grid, wc)
+                       self.p_fluid, nb.ws, grid, wc)
         for inv, rho in ((self.inv, self.rho), (self.inv_w, rhow)):
             np.divide(1.0, rho, out=inv[0])
             np.multiply(inv[0], inv[0], out=inv[1])
         if self.pair_buf.shape[1] < nb.buf.size:
             self.pair_buf = np.empty((5, nb.buf.size))
-        ff, grid = nb.ff, self.lat.grid
-        wk.fluid_rates(self.pair_buf, self.fluid.x1, self.fluid.x2, self.fluid.u, self.v, self.rho, self.inv, ff.w,
-                       ff.wv, ff.offs, ff.span, grid, nb.blocks, wc)
+        ff, f = nb.ff, self.fluid
+        if fused:
+            wk.table_and_rates(self.pair_buf, ff.cnt, f.x1, f.x2, f.u, self.v, self.rho, self.inv, ff.w, ff.wv,
+                               ff.offs, ff.span, grid, nb.blocks, self.lat.kc, nb.separate, nb.kernel_sums, nb.buf,
+                               wc.c2, wc.rho0, wc.p_bg)
+            if nb.kernel_sums:
+                lk.kernel_sums(ff.gsum, nb.buf, nb.blocks)
+            nb.count_pairs()
+        else:
+            wk.fluid_rates(self.pair_buf, f.x1, f.x2, f.u, self.v, self.rho, self.inv, ff.w, ff.wv, ff.offs, ff.span,
+                           grid, nb.blocks, wc)
         du, dv, drho = self.rates
         fric, press = self.f_wall
-        wk.rates(du, dv, drho, self.lap, fric, press, self.pair_buf, nb.blocks, self.fluid, self.v, self.rho,
-                 self.p_fluid, self.inv, ff.gsum, self.wall_points, valu, valv, pw, rhow, self.inv_w, nb.fw, grid, wc)
+        wk.rates(du, dv, drho, self.lap, fric, press, self.pair_buf, nb.blocks, f, self.v, self.rho, self.p_fluid,
+                 self.inv, ff.gsum, self.wall_points, valu, valv, pw, rhow, self.inv_w, nb.fw, grid, wc)
         self.pairs += nb.pairs
 
     def kick(self, dt_half: float) -> None:

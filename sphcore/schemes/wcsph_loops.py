@@ -54,6 +54,7 @@ import collections
 import numba
 from numba import prange
 
+from . import particle_loops as lk
 from .particle_loops import FAST
 
 #: mass m, gradient constant G = 2 sigma/h^4, Laplacian constant C, mu, rho0, body force g,
@@ -99,69 +100,90 @@ def wall_states(pw, rhow, valu, valv, walls, fx1, u, v, rho, p, ws, grid, wc):
 PU, PV, SU, SV, CONT = range(5)
 
 
-@numba.njit(parallel=True, fastmath=FAST, error_model="numpy", cache=True)
+@numba.njit(fastmath=FAST, error_model="numpy", cache=True)
+def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, c2, rho0, p_bg):
+    """Block c's parts of the fluid pairs' sums from the half table ff (w = e, wv = e m_ab), in the
+    rows of buf (PU .. CONT; `particle_loops` module doc): sum_b q_ab d, sum_b s_ab (u_b - u_a), the
+    same for v, and sum_b e_ab (v_b - v_a) . d, d = x_b - x_a (module doc; `rates` negates the
+    last). The pressures p = c2 (rho - rho0) + p_bg are computed here from the densities, 1/rho^2
+    from 1/rho (inv[0]): fewer loads in the loop that bounds the step."""
+    buf[:, blocks.part[c, 0]:blocks.end[c]] = 0.0
+    for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
+        xa, ya, ua, va, ra = x1[a], x2[a], u[a], v[a], rho[a]
+        pa = c2 * (ra - rho0) + p_bg
+        ia = inv[0, a]
+        ia2 = ia * ia
+        pu = 0.0
+        pv = 0.0
+        su = 0.0
+        sv = 0.0
+        cont = 0.0
+        k = offs[a]
+        for o in range(span.shape[1]):
+            first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
+            m = end - first
+            dx = grid.vshift[span[a, o, 3]] - xa  # d1 = x1_b + shift - x1_a
+            xs, ys, us, vs, rs, i1 = (x1[first:end], x2[first:end], u[first:end], v[first:end], rho[first:end],
+                                      inv[0, first:end])
+            es, evs = w[k:k + m], wv[k:k + m]
+            bpu, bpv, bsu, bsv, bc = (buf[PU, bb:bb + m], buf[PV, bb:bb + m], buf[SU, bb:bb + m],
+                                      buf[SV, bb:bb + m], buf[CONT, bb:bb + m])
+            for j in range(m):
+                e = es[j]
+                d1 = xs[j] + dx
+                d2 = ys[j] - ya
+                rb = rs[j]
+                ib = i1[j]
+                pb = c2 * (rb - rho0) + p_bg
+                q = e * (ia2 + ib * ib) * (rb * pa + ra * pb) / (ra + rb)
+                s = evs[j] * (ia * ib)
+                dua = us[j] - ua
+                dva = vs[j] - va
+                tpu = q * d1
+                tpv = q * d2
+                tsu = s * dua
+                tsv = s * dva
+                tc = e * (dua * d1 + dva * d2)
+                pu += tpu
+                pv += tpv
+                su += tsu
+                sv += tsv
+                cont += tc
+                bpu[j] -= tpu
+                bpv[j] -= tpv
+                bsu[j] -= tsu
+                bsv[j] -= tsv
+                bc[j] += tc
+            k += m
+        own = blocks.part[c, 0] + a - blocks.colstart[c]
+        buf[PU, own] += pu
+        buf[PV, own] += pv
+        buf[SU, own] += su
+        buf[SV, own] += sv
+        buf[CONT, own] += cont
+
+
+@numba.njit(parallel=True, cache=True)
 def fluid_rates(buf, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, wc):
-    """The fluid pairs' sums from the half table ff (w = e, wv = e m_ab), into the rows of buf
-    (PU .. CONT) by blocks (`particle_loops` module doc): sum_b q_ab d, sum_b s_ab (u_b - u_a),
-    the same for v, and sum_b e_ab (v_b - v_a) . d, d = x_b - x_a (module doc; `rates` negates
-    the last). The pressures are computed here from the densities, 1/rho^2 from 1/rho (inv[0]):
-    fewer loads in the loop that bounds the step."""
+    """The fluid pairs' sums of every block (`block_rates`) from the tables of the current positions."""
     c2, rho0, p_bg = wc.c2, wc.rho0, wc.p_bg
     for c in prange(blocks.part.shape[0]):
-        buf[:, blocks.part[c, 0]:blocks.end[c]] = 0.0
-        for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
-            xa, ya, ua, va, ra = x1[a], x2[a], u[a], v[a], rho[a]
-            pa = c2 * (ra - rho0) + p_bg
-            ia = inv[0, a]
-            ia2 = ia * ia
-            pu = 0.0
-            pv = 0.0
-            su = 0.0
-            sv = 0.0
-            cont = 0.0
-            k = offs[a]
-            for o in range(span.shape[1]):
-                first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
-                m = end - first
-                dx = grid.vshift[span[a, o, 3]] - xa  # d1 = x1_b + shift - x1_a
-                xs, ys, us, vs, rs, i1 = (x1[first:end], x2[first:end], u[first:end], v[first:end], rho[first:end],
-                                          inv[0, first:end])
-                es, evs = w[k:k + m], wv[k:k + m]
-                bpu, bpv, bsu, bsv, bc = (buf[PU, bb:bb + m], buf[PV, bb:bb + m], buf[SU, bb:bb + m],
-                                          buf[SV, bb:bb + m], buf[CONT, bb:bb + m])
-                for j in range(m):
-                    e = es[j]
-                    d1 = xs[j] + dx
-                    d2 = ys[j] - ya
-                    rb = rs[j]
-                    ib = i1[j]
-                    pb = c2 * (rb - rho0) + p_bg
-                    q = e * (ia2 + ib * ib) * (rb * pa + ra * pb) / (ra + rb)
-                    s = evs[j] * (ia * ib)
-                    dua = us[j] - ua
-                    dva = vs[j] - va
-                    tpu = q * d1
-                    tpv = q * d2
-                    tsu = s * dua
-                    tsv = s * dva
-                    tc = e * (dua * d1 + dva * d2)
-                    pu += tpu
-                    pv += tpv
-                    su += tsu
-                    sv += tsv
-                    cont += tc
-                    bpu[j] -= tpu
-                    bpv[j] -= tpv
-                    bsu[j] -= tsu
-                    bsv[j] -= tsv
-                    bc[j] += tc
-                k += m
-            own = blocks.part[c, 0] + a - blocks.colstart[c]
-            buf[PU, own] += pu
-            buf[PV, own] += pv
-            buf[SU, own] += su
-            buf[SV, own] += sv
-            buf[CONT, own] += cont
+        block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, c2, rho0, p_bg)
+
+
+@numba.njit(parallel=True, cache=True)
+def table_and_rates(buf, cnt, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, kc, separate, sums, gbuf,
+                    c2, rho0, p_bg):
+    """The half table at the current positions block by block (`particle_loops.block_table`; with
+    `sums` the kernel sums' parts into gbuf) and, while each block's table is in cache, its
+    `block_rates`: the first evaluation after a drift. (The wcsph constants come as numbers: numba
+    cannot pass two namedtuples of the same class name, `Consts`, into one prange loop.)"""
+    empty = u[:0]
+    for c in prange(blocks.part.shape[0]):
+        lk.block_table(c, w, wv, cnt, offs, span, x1, x2, grid, blocks, kc, kc.reg_h2, separate)
+        if sums:
+            lk.block_sums(gbuf, c, w, empty, offs, span, blocks)
+        block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, c2, rho0, p_bg)
 
 
 @numba.njit(cache=True)
