@@ -17,6 +17,7 @@ from sphcore.schemes import wcsph
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the benchmarks package, beside sphcore
 from benchmarks import previous_step  # noqa: E402
+from benchmarks.bench_particles import steps as leapfrog  # noqa: E402  the `leapfrog` integrator's primitives
 
 PHYS = dict(gradp=-3.0, mu=1.3)
 
@@ -32,16 +33,6 @@ def models(model, ext, **kw):
         fast = wcsph.build(p, kernel, e, scene)
         old = previous_step.PreviousWCSPH(previous_step.lattice(p, kernel, e, scene), p, scene)
     return fast, old, integrators.leapfrog_step(fast, p, scene)[0], scene
-
-
-def leapfrog(model, dt, steps):
-    """The `leapfrog` integrator's primitives, in its order."""
-    for _ in range(steps):
-        model.kick(0.5 * dt)
-        model.drift(dt)
-        model.evaluate()
-        model.kick(0.5 * dt)
-        model.evaluate()
 
 
 def by_id(model, values):

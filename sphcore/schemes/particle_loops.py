@@ -338,6 +338,18 @@ def span_r2(out, xs, ys, shift, xa, ya, cut2):
     return n
 
 
+@numba.njit(cache=True)
+def target_r2(w, k, spans, sx1, sx2, xa, ya, grid, cut2, v):
+    """`span_r2` of one target's spans (rows of `spans`, their entry v the virtual column + K1) into
+    w from slot k; returns how many are below cut2."""
+    n = 0
+    for o in range(spans.shape[0]):
+        first, end = spans[o, 0], spans[o, 1]
+        n += span_r2(w[k:k + end - first], sx1[first:end], sx2[first:end], grid.vshift[spans[o, v]], xa, ya, cut2)
+        k += end - first
+    return n
+
+
 @numba.njit(fastmath=FAST, error_model="numpy", cache=True)  # no ZeroDivision branch: vectorises
 def weights(w, wv, kc, reg_h2, separate):
     """w, holding r^2, becomes e = exp(-r^2/h^2) (0 beyond the cutoff; the argument clamped at
@@ -376,16 +388,8 @@ def kernel_table(w, wv, gsum, cnt, offs, span, targets, tx1, tx2, sx1, sx2, grid
     within the cutoff (a source at the target's own position included)."""
     for t in prange(targets.shape[0]):
         i = targets[t]
-        xa, ya = tx1[i], tx2[i]
-        k = offs[i]
-        n = 0
-        for o in range(span.shape[1]):
-            first, end = span[i, o, 0], span[i, o, 1]
-            shift = grid.vshift[span[i, o, 2]]
-            n += span_r2(w[k:k + end - first], sx1[first:end], sx2[first:end], shift, xa, ya, kc.cut2)
-            k += end - first
-        gsum[i] = weights(w[offs[i]:k], wv[offs[i]:k], kc, reg_h2, separate)
-        cnt[i] = n
+        cnt[i] = target_r2(w, offs[i], span[i], sx1, sx2, tx1[i], tx2[i], grid, kc.cut2, 2)
+        gsum[i] = weights(w[offs[i]:offs[i + 1]], wv[offs[i]:offs[i + 1]], kc, reg_h2, separate)
 
 
 @numba.njit(fastmath=FAST, cache=True)
@@ -421,15 +425,7 @@ def block_table(c, w, wv, cnt, offs, span, x1, x2, grid, blocks, kc, reg_h2, sep
     (`weights`), cnt_a = the pairs a owns within the cutoff."""
     a0, a1 = blocks.colstart[c], blocks.colstart[c + 1]
     for a in range(a0, a1):
-        xa, ya = x1[a], x2[a]
-        k = offs[a]
-        n = 0
-        for o in range(span.shape[1]):
-            first, end = span[a, o, 0], span[a, o, 1]
-            shift = grid.vshift[span[a, o, 3]]
-            n += span_r2(w[k:k + end - first], x1[first:end], x2[first:end], shift, xa, ya, kc.cut2)
-            k += end - first
-        cnt[a] = n
+        cnt[a] = target_r2(w, offs[a], span[a], x1, x2, x1[a], x2[a], grid, kc.cut2, 3)
     weights(w[offs[a0]:offs[a1]], wv[offs[a0]:offs[a1]], kc, reg_h2, separate)
 
 
