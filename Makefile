@@ -1,6 +1,7 @@
 # make all  : set up the environment, then build every run, figure, table and report
 # make test : set up the environment, then run the test suite (2 pytest-xdist workers)
 # make test-fast : the same without the slow tests (the whole pipeline, Slurm, cold numba compiles)
+# make quotes : rewrite the numbers quoted in README.md, docs/ and the captions from results/ (docs/quotes.md)
 #
 # Python 3.11, 3.12 or 3.13: the first of python3.11, python3.12, python3.13 that runs, or the one
 # given, `make test PYTHON=python3.13`. The venv is built from that interpreter, and rebuilt when
@@ -12,7 +13,7 @@ PY_VERSION := $(shell $(PYTHON) -c 'import sys; print("%d.%d" % sys.version_info
 STAMP := $(VENV)/.installed-$(PY_VERSION)
 NUMBA_CACHE := $${XDG_CACHE_HOME:-$$HOME/.cache}/sphcore/numba
 
-.PHONY: venv all test test-fast clean clean-venv
+.PHONY: venv all quotes test test-fast clean clean-venv
 
 venv: $(STAMP)
 
@@ -30,6 +31,10 @@ $(STAMP): requirements.lock pyproject.toml
 
 all: venv
 	$(VENV)/bin/snakemake -j2 all
+	$(VENV)/bin/python -m sphcore.quotes --write
+
+quotes: venv
+	$(VENV)/bin/python -m sphcore.quotes --write
 
 # two workers on the 2-core machine, each taking whole files (the pipeline tests share one build)
 test: venv

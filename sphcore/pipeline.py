@@ -46,6 +46,8 @@ HEAVY_MODELS, HEAVY_PARTICLES = ("particles", "wcsph"), 5000
 CASE_LISTS = ("stability",)
 #: code whose edits rerun the runs, the figures and tables, the reports (the rest of sphcore/)
 POST_FILES = ("plots.py", "selection.py", "tables.py", "writing.py", "products.py", "pipeline.py")
+#: code that makes neither a run nor a product (the numbers quoted in the prose, docs/quotes.md)
+PROSE_FILES = ("quotes.py",)
 
 
 class ConfigError(ValueError):
@@ -482,7 +484,7 @@ def source_hashes() -> dict:
     """SHA-256 (16 hex digits) of the simulation code (every sphcore module but the
     post-processing ones), the post-processing code and the report code."""
     root = ROOT / "sphcore"
-    files = sorted(root.rglob("*.py"))
+    files = sorted(p for p in root.rglob("*.py") if p.name not in PROSE_FILES)
 
     def digest(paths):
         h = hashlib.sha256()

@@ -1,0 +1,103 @@
+"""sphcore.quotes: every number about a result in README.md, docs/ and the captions is made from
+the committed results, so a number edited by hand or a result that moved fails here."""
+import re
+import shutil
+
+import pandas as pd
+import pytest
+
+from sphcore import quotes
+
+ROOT = quotes.ROOT
+
+
+def test_every_quote_is_current():
+    stale = quotes.stale()
+    assert not stale, "stale quotes; run `python -m sphcore.quotes --write`:\n" + "\n".join(stale)
+
+
+def test_every_registered_quote_is_carried_by_a_file():
+    assert quotes.unused() == []
+
+
+def _copy(tmp_path):
+    """The files that carry quotes and the results they read, in a scratch repository."""
+    for pattern in quotes.FILES + ("results/tables/*.csv", "results/reports/*.csv"):
+        for path in ROOT.glob(pattern):
+            target = tmp_path / path.relative_to(ROOT)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(path, target)
+    return tmp_path
+
+
+def _first_quote_with_a_digit(text):
+    for m in quotes.MARKERS[".md"].finditer(text):
+        if re.search(r"\d", m.group("body")):
+            return m
+    raise AssertionError("README.md carries no quote with a number")
+
+
+def test_a_readme_number_edited_by_hand_fails_and_write_restores_it(tmp_path):
+    root = _copy(tmp_path)
+    readme = root / "README.md"
+    text = readme.read_text()
+    m = _first_quote_with_a_digit(text)
+    digit = re.search(r"\d", m.group("body"))
+    at = m.start("body") + digit.start()
+    readme.write_text(text[:at] + str((int(text[at]) + 1) % 10) + text[at + 1:])
+    assert quotes.stale(root) == [f"README.md: {m.group('name')}"]
+    assert quotes.main(["--root", str(root)]) == 1
+    assert quotes.write(root) == ["README.md"]
+    assert readme.read_text() == text and quotes.stale(root) == []
+
+
+def test_a_result_that_moved_leaves_its_quote_stale(tmp_path):
+    root = _copy(tmp_path)
+    csv = root / "results" / "reports" / "speed_vs_error.csv"
+    head, body = csv.read_text().split("\n", 1)
+    table = pd.read_csv(csv, comment="#")
+    table["wall_time_s"] *= 3.0  # a slower machine, say
+    csv.write_text(head + "\n" + table.to_csv(index=False))
+    assert "README.md: speed_integrators" in quotes.stale(root)
+
+
+@pytest.fixture
+def toy(monkeypatch):
+    monkeypatch.setattr(quotes, "QUOTES", {"pi": lambda r: "3.14", "rows": lambda r: "| a |\n|---|\n| 1 |"})
+    return quotes.Results()
+
+
+def test_markdown_quotes_inline_and_over_lines(toy):
+    text = "pi is <!-- quote:pi -->3<!-- /quote:pi --> here\n<!-- quote:rows -->\nold\n<!-- /quote:rows -->\n"
+    assert quotes.render(text, ".md", toy) == ("pi is <!-- quote:pi -->3.14<!-- /quote:pi --> here\n"
+                                               "<!-- quote:rows -->\n| a |\n|---|\n| 1 |\n<!-- /quote:rows -->\n")
+    empty = "<!-- quote:pi --><!-- /quote:pi -->"
+    assert quotes.render(empty, ".md", toy) == "<!-- quote:pi -->3.14<!-- /quote:pi -->"
+
+
+def test_rst_quotes_are_comment_lines_with_blank_lines_around_the_text(toy):
+    text = "Caption.\n\n.. quote:pi\n.. /quote:pi\n\nMore.\n"
+    assert quotes.render(text, ".rst", toy) == "Caption.\n\n.. quote:pi\n\n3.14\n\n.. /quote:pi\n\nMore.\n"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("<!-- quote:nope -->1<!-- /quote:nope -->", "'nope' is not registered"),
+    ("<!-- quote:pi -->3.14 and no end", "'pi' has an unmatched marker"),
+])
+def test_bad_markers_are_one_line_errors(toy, text, message):
+    with pytest.raises(quotes.QuoteError, match=message):
+        quotes.render(text, ".md", toy, "README.md")
+
+
+def test_a_missing_result_is_an_error_naming_the_file(tmp_path):
+    with pytest.raises(quotes.QuoteError, match="results/reports/speed_vs_error.csv does not exist"):
+        quotes.Results(tmp_path)("reports/speed_vs_error")
+
+
+@pytest.mark.parametrize("x, sig, text", [
+    (0.0023, 2, "0.0023"), (95.83, 3, "95.8"), (4377, 3, "4377"), (0.0018, 2, "0.0018"),
+    (1.8e-4, 2, "1.8e-4"), (3.04e-8, 1, "3e-8"), (2.5e6, 2, "2.5e6"), (-5.9e-8, 2, "-5.9e-8"),
+    (0.99874, 5, "0.99874"), (0.0, 3, "0"),
+])
+def test_numbers_are_written_as_the_prose_writes_them(x, sig, text):
+    assert quotes.num(x, sig) == text
