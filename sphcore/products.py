@@ -25,34 +25,45 @@ class Table:
 TABLES = {
     "laplacian_boundary": Table(
         lambda runs, **opts: tables.laplacian_boundary_table(**opts),
-        "Boundary value of <Lap u> for u = U_B + x^p (eq. 10-12): theory, paper, continuous, eulerian",
-        ("extension", "p", "h_label", "theory", "paper", "continuous", "eulerian", "continuous_err_h2",
-         "eulerian_err_h2"),
-        note="theory: eq. (10)-(12) with the moments of the kernel used (truncated Gaussian); paper: the printed "
-             "forms; continuous: the wall node of the assembled operator (h/dq = {hdx_continuous}); eulerian: the "
-             "discrete sum probed at x = 0 (h/dx = {hdx_eulerian}); *_err_h2 = (value - theory) h^2."),
+        "Boundary value of <Lap u> for u = U_B + x^p (eq. 10-12): as printed, with the truncated kernel, "
+        "continuous, eulerian",
+        ("extension", "p", "h_label", "printed", "truncated", "continuous", "eulerian", "truncated_minus_printed_h2",
+         "continuous_minus_truncated_h2", "eulerian_minus_truncated_h2"),
+        {"printed": ".7g", "truncated": ".7g", "continuous": ".7g", "eulerian": ".7g"},
+        note="printed: eq. (10)-(12) as the paper prints them, with its constants M1 = 1/sqrt(pi), C0 = 1, "
+             "C1 = 1/sqrt(pi) (U0M, ASM, TAK); truncated: the same boundary values with the moments of the kernel "
+             "the runs use (the Gaussian truncated at 3h: K_p, the integral of y^p F over y > 0, for (p-1) C_(p-2)/2); continuous: "
+             "the wall node of the assembled operator (h/dq = {hdx_continuous}); eulerian: the discrete sum probed "
+             "at x = 0 (h/dx = {hdx_eulerian}); A_minus_B_h2 = (A - B) h^2."),
     "first_step_slip": Table(
         lambda runs: tables.first_step_slip_table(runs),
-        "Wall velocity after the first Euler step (eq. 22 U0M, 28 ASM, 35 TAK)",
-        ("scheme", "extension", "h_label", "hdx_label", "dt", "v1", "dv1", "theory", "paper", "dv1_over_theory"),
-        {"dv1_over_theory": ".6f"},
-        "v1 = u_wall[1]; dv1 = u_wall[1] - u_wall[0] (the eulerian wall value is U_B plus the deviation u - u* "
-        "extrapolated from the two nearest layers, so u_wall[0] = U_B on u = u*); theory: dt/rho (-gradP + mu "
-        "<Lap u*>(0)) with the kernel's moments and the run's dt; paper: the printed eq. (22), (28), (35)."),
+        "Wall velocity after the first Euler step (eq. 22 U0M, 28 ASM, 35 TAK): as printed and with the truncated "
+        "kernel",
+        ("scheme", "extension", "h_label", "hdx_label", "dt", "dv1", "printed", "truncated", "dv1_over_printed",
+         "dv1_over_truncated"),
+        {"dv1": ".6g", "printed": ".6g", "truncated": ".6g", "dv1_over_printed": ".6f", "dv1_over_truncated": ".6f"},
+        "dv1 = u_wall[1] - u_wall[0] (the eulerian wall value is U_B plus the deviation u - u* extrapolated from "
+        "the two nearest layers, so u_wall[0] = U_B on u = u*); printed: eq. (22), (28), (35) as the paper prints "
+        "them, with M1 = 1/sqrt(pi) and the run's dt, over rho; truncated: dt/rho (-gradP + mu <Lap u*>(0)) with "
+        "the moments of the truncated kernel the runs use."),
     "slip_fits": Table(
         lambda runs: tables.slip_fits_table(runs),
-        "Stationary slip fits v = a h^2 + b h (least squares, no intercept)",
-        ("scheme", "extension", "hdx_label", "a", "b", "r2", "h_range", "n", "a_over_eq32"),
+        "Slip fits v = a h^2 + b h (least squares, no intercept), per state of the runs",
+        ("scheme", "extension", "hdx_label", "state", "a", "b", "r2", "h_range", "n", "a_over_eq32"),
         {"a": ".5g", "b": ".5g", "r2": ".8f", "a_over_eq32": ".5f"},
-        "Only runs that converged (eq. 18) count; continuous TAK stops after its first step and has no "
-        "stationary slip. a_over_eq32 = a / (-gradP/(2 M0 mu)) for ASM (eq. 32). The particle schemes' slip "
-        "is the deviation u - u* of the two nearest layers extrapolated to the wall (slip_estimators)."),
+        "state: stop_rule, where eq. (18) ended the run (the paper's residual slip); stationary, the steady solve. "
+        "Runs that stop after their first step (continuous TAK, eq. 13; TAKR, which meets eq. (18) at once from "
+        "u*) have no residual slip and no row. a_over_eq32 = a / (-gradP/(2 M0 mu)) for ASM (eq. 32). The "
+        "particle schemes' slip is the deviation u - u* of the two nearest layers extrapolated to the wall "
+        "(slip_estimators)."),
     "slip_estimators": Table(
         lambda runs: tables.slip_estimators_table(runs),
-        "The stationary slip by three estimators: naive (u itself), linear and quadratic (the deviation u - u*)",
-        ("scheme", "extension", "h_label", "hdx_label", "naive", "linear", "quadratic", "bias_over_A_dx2",
+        "The slip at each run's final state by three estimators: naive (u itself), linear and quadratic (the "
+        "deviation u - u*)",
+        ("scheme", "extension", "h_label", "hdx_label", "state", "naive", "linear", "quadratic", "bias_over_A_dx2",
          "quadratic_over_linear"),
         {"bias_over_A_dx2": ".4f", "quadratic_over_linear": ".4f"},
+        "state: the run's final state (stop_rule: eq. 18 met; first_step: after one step, no residual slip). "
         "naive: 1.5 u0 - 0.5 u1 of the two nearest layers (biased by 0.75 A dx^2, A = -gradP/(2 mu), on "
         "Poiseuille flow); linear: the same extrapolation of u - u* (the slip the runs report); quadratic: "
         "(15 d0 - 10 d1 + 3 d2)/8 of d = u - u* over three layers. Continuous: the wall node."),

@@ -14,8 +14,40 @@ import xarray as xr
 
 from . import io, kernels
 
-#: stop reasons of a run that reached its stationary state (slip fits use only these)
-STATIONARY = ("converged",)
+#: the state a run's final measurement is of (:func:`state`), and what it means
+STATES = {
+    "stationary": "the stationary state of the discrete problem (the steady solve)",
+    "stop_rule": "where the paper's stop rule, eq. (18), ended the run, after more than one step",
+    "first_step": "after one step: a first-step-only run (eq. 13), or eq. (18) met at the first step",
+    "t_max": "at t_max, eq. (18) not met (off the lattice the slip is the time mean of the last half)",
+    "diverged": "the last finite state of a diverged run",
+}
+#: the states that answer the stationary problem: the slip fits and the Pareto fronts use only these
+ANSWERS = ("stationary", "stop_rule", "t_max")
+
+
+def _state(stop_reason: str, integrator: str, steps: int) -> str:
+    if integrator == "steady":
+        return "stationary"
+    if stop_reason in ("diverged", "t_max"):
+        return stop_reason
+    return "first_step" if stop_reason == "first_step_only" or int(steps) <= 1 else "stop_rule"
+
+
+def state(ds):
+    """The state (:data:`STATES`) of each run's final measurement: an array along ``run`` for
+    stacked runs (:func:`load_runs`), a string for one run file (:func:`sphcore.io.read`).
+
+    Derived from the run's integrator, stop reason and number of steps: the steady integrator
+    gives the stationary state, a run that met eq. (18) after more than one step the stop-rule
+    state, one that stopped after its first step (a first-step-only scheme, or a start from the
+    exact u* that meets eq. (18) at once, e.g. TAKR) the first-step state, which answers nothing
+    about the stationary problem.
+    """
+    if "run" in ds.dims:
+        return np.array([_state(*args) for args in zip(ds["stop_reason"].values, ds["integrator"].values,
+                                                       ds["steps"].values)], dtype=object)
+    return _state(ds.attrs["stop_reason"], ds.attrs["integrator"], int(ds["steps"]))
 
 
 def load_runs(paths) -> xr.Dataset:

@@ -1,13 +1,13 @@
 r"""The tables of the theory checks: slip fits, first-step slips, boundary Laplacians, slip estimators.
 
 - :func:`fit_slip`: least squares v = a h^2 + b h (eq. 27, no intercept) with R^2;
-- :func:`slip_fits_table`: one fit per scheme x extension; for ASM the ratio of
-  the fitted h^2 coefficient to eq. (32)'s -gradP/(2 M0 mu);
+- :func:`slip_fits_table`: one fit per scheme x extension x state of the runs;
+  for ASM the ratio of the fitted h^2 coefficient to eq. (32)'s -gradP/(2 M0 mu);
 - :func:`first_step_slip_table`: the runs' first-step wall velocity against
-  eq. (22), (28), (35);
+  eq. (22), (28), (35) as printed and with the truncated kernel's moments;
 - :func:`laplacian_boundary_table`: the boundary values of <Lap u> for
-  u = U_B + x^p against eq. (10), (11), (12), from the scheme probes
-  (`sphcore.schemes.probes`);
+  u = U_B + x^p against eq. (10), (11), (12) as printed and with the truncated
+  kernel's moments, from the scheme probes (`sphcore.schemes.probes`);
 - :func:`slip_estimators_table`: the naive and unbiased slip estimators
   (`sphcore.slip`) side by side.
 """
@@ -21,7 +21,7 @@ import xarray as xr
 
 from . import extensions, kernels, slip, theory
 from .schemes import probes
-from .selection import STATIONARY, common, fraction_label, moments_of, runs, select
+from .selection import ANSWERS, common, fraction_label, moments_of, runs, select, state
 
 
 # -- slip fits (eq. 27, 32) ---------------------------------------------------------
@@ -53,34 +53,36 @@ def asm_coefficient(gradp: float, mu: float, m) -> float:
     return -gradp / (2.0 * m.M0 * mu)
 
 
-def slip_fits_table(ds: xr.Dataset, stationary=STATIONARY) -> pd.DataFrame:
-    """One least-squares fit v = a h^2 + b h per (scheme, extension, hdx) of `ds`.
+def slip_fits_table(ds: xr.Dataset, states=ANSWERS) -> pd.DataFrame:
+    """One least-squares fit v = a h^2 + b h per (scheme, extension, hdx, state) of `ds`.
 
-    Only runs that reached their stationary state (stop_reason in `stationary`)
-    count: continuous TAK stops after its first step (sec. III.D) and has no
-    stationary slip, so it gets no row. For ASM, ``a_over_eq32`` is the fitted
-    h^2 coefficient over eq. (32)'s -gradP/(2 M0 mu), gradP and mu read from
-    the runs (they must agree).
+    Only runs whose final state (:func:`sphcore.selection.state`) answers the stationary
+    problem (`states`: the stop rule of eq. 18, the steady solve) count: continuous TAK runs its
+    first step only (sec. III.D), and TAKR, started from u*, meets eq. (18) at its first step,
+    so neither has a residual slip to fit. For ASM, ``a_over_eq32`` is the fitted h^2
+    coefficient over eq. (32)'s -gradP/(2 M0 mu), gradP and mu read from the runs (they must
+    agree).
     """
     rows = []
     m = moments_of(ds)
-    keys = sorted({(str(s), str(e), float(x)) for s, e, x in
-                   zip(ds["scheme"].values, ds["extension"].values, ds["hdx_requested"].values)},
-                  key=lambda k: (_SCHEME_ORDER.get(k[0], 9), _ext_order(k[1]), k[2]))
-    for scheme, ext, hdx in keys:
-        sub = select(ds, scheme=scheme, extension=ext, hdx_requested=hdx)
-        sub = sub.isel(run=np.isin(sub["stop_reason"].values, list(stationary)))
+    run_states = state(ds)
+    keys = sorted({(str(s), str(e), float(x), str(st)) for s, e, x, st in
+                   zip(ds["scheme"].values, ds["extension"].values, ds["hdx_requested"].values, run_states)
+                   if st in states},
+                  key=lambda k: (_SCHEME_ORDER.get(k[0], 9), _ext_order(k[1]), k[2], states.index(k[3])))
+    for scheme, ext, hdx, st in keys:
+        sub = select(ds.isel(run=np.nonzero(run_states == st)[0]), scheme=scheme, extension=ext, hdx_requested=hdx)
         if len(np.unique(sub["h"].values)) < 2:
             continue
         fit = fit_slip(sub["h"].values, sub["slip"].values)
         gradp, mu = common(sub, "gradp"), common(sub, "mu")
         ratio = fit["a"] / asm_coefficient(gradp, mu, m) if ext == "ASM" else math.nan
-        rows.append({"scheme": scheme, "extension": ext, "hdx": hdx, "hdx_label": fraction_label(hdx), **fit,
-                     "h_range": f"{fraction_label(fit['h_min'])} .. {fraction_label(fit['h_max'])}",
+        rows.append({"scheme": scheme, "extension": ext, "hdx": hdx, "hdx_label": fraction_label(hdx), "state": st,
+                     **fit, "h_range": f"{fraction_label(fit['h_min'])} .. {fraction_label(fit['h_max'])}",
                      "a_over_eq32": ratio, "eq32_coefficient": asm_coefficient(gradp, mu, m)
                      if ext == "ASM" else math.nan, "gradp": gradp, "mu": mu})
-    return pd.DataFrame(rows, columns=["scheme", "extension", "hdx", "hdx_label", "a", "b", "r2", "h_min", "h_max",
-                                       "h_range", "n", "a_over_eq32", "eq32_coefficient", "gradp", "mu"])
+    return pd.DataFrame(rows, columns=["scheme", "extension", "hdx", "hdx_label", "state", "a", "b", "r2", "h_min",
+                                       "h_max", "h_range", "n", "a_over_eq32", "eq32_coefficient", "gradp", "mu"])
 
 
 _SCHEME_ORDER = {"continuous": 0, "eulerian": 1, "lagrangian": 2}
@@ -93,14 +95,19 @@ def _ext_order(name: str) -> int:
 
 # -- first-step slip (eq. 22, 28, 35) -------------------------------------------------
 
+#: the extensions whose first-step slip and boundary Laplacian the paper prints
+PRINTED = ("U0M", "ASM", "TAK")
+
+
 def first_step_slip_table(ds: xr.Dataset) -> pd.DataFrame:
-    """The wall velocity after one step, u_wall[1], of every run of `ds` against
-    :func:`sphcore.theory.first_step_slip` (the kernel's own moments and the
-    run's dt, gradP, mu, rho) and the printed eq. (22), (28), (35)
-    (:func:`sphcore.theory.first_step_slip_paper`).
+    """The wall velocity after one step, u_wall[1], of every run of `ds` against eq. (22), (28),
+    (35) as printed (``printed``: :func:`sphcore.theory.first_step_slip_printed`, the paper's
+    M1 = 1/sqrt(pi)) and with the moments of the truncated kernel the runs use (``truncated``:
+    :func:`sphcore.theory.first_step_slip`), both with the run's dt, gradP, mu and rho.
 
     ``dv1`` = u_wall[1] - u_wall[0] is the change in the first step (u_wall[0]
-    = U_B: the wall estimate of `sphcore.slip` reads u* as the wall velocity).
+    = U_B: the wall estimate of `sphcore.slip` reads u* as the wall velocity);
+    ``dv1_over_truncated`` and ``dv1_over_printed`` compare it with each.
     """
     m = moments_of(ds)
     rows = []
@@ -111,19 +118,17 @@ def first_step_slip_table(ds: xr.Dataset) -> pd.DataFrame:
         uw = one["u_wall"].values
         if len(uw) < 2:
             continue
-        theory_v = theory.first_step_slip(ext, gradp, mu, rho, h, dt, m)
-        try:
-            paper_v = theory.first_step_slip_paper(ext, gradp, rho, h, dt, m)
-        except KeyError:
-            paper_v = math.nan
+        truncated = theory.first_step_slip(ext, gradp, mu, rho, h, dt, m)
+        printed = theory.first_step_slip_printed(ext, gradp, rho, h, dt) if ext in PRINTED else math.nan
+        dv1 = float(uw[1] - uw[0])
         rows.append({"scheme": str(one["scheme"].item()), "extension": ext, "h": h,
                      "h_label": fraction_label(h), "hdx": float(one["hdx"].item()),
                      "hdx_label": fraction_label(float(one["hdx_requested"].item())), "dt": dt,
-                     "v1": float(uw[1]), "dv1": float(uw[1] - uw[0]), "theory": theory_v,
-                     "paper": paper_v, "dv1_over_theory": float(uw[1] - uw[0]) / theory_v
-                     if theory_v else math.nan})
+                     "v1": float(uw[1]), "dv1": dv1, "printed": printed, "truncated": truncated,
+                     "dv1_over_printed": dv1 / printed if printed else math.nan,
+                     "dv1_over_truncated": dv1 / truncated if truncated else math.nan})
     table = pd.DataFrame(rows, columns=["scheme", "extension", "h", "h_label", "hdx", "hdx_label", "dt", "v1", "dv1",
-                                        "theory", "paper", "dv1_over_theory"])
+                                        "printed", "truncated", "dv1_over_printed", "dv1_over_truncated"])
     return _ordered(table, ["h"], ascending=False)
 
 
@@ -132,14 +137,15 @@ def first_step_slip_table(ds: xr.Dataset) -> pd.DataFrame:
 def laplacian_boundary_table(extensions_=("U0M", "ASM", "TAK", "TAKR"), powers=(1, 2, 3),
                              hs=(1 / 20, 1 / 40), hdx_continuous=20.0, hdx_eulerian=512 / 15,
                              kernel="gaussian", kernel_dim=2, support=3.0) -> pd.DataFrame:
-    """<Lap u>(x', 0) for u = U_B + x^p: eq. (10)-(12) in the kernel's own moments
-    (:func:`sphcore.theory.boundary_laplacian`), the paper's printed forms
-    (:func:`sphcore.theory.boundary_laplacian_paper`, U0M/ASM/TAK only), the
-    continuous scheme's wall node and the eulerian scheme's wall probe (`sphcore.schemes.probes`).
+    """<Lap u>(x', 0) for u = U_B + x^p: eq. (10)-(12) as printed (``printed``, the paper's
+    constants M1 = 1/sqrt(pi), C_p: :func:`sphcore.theory.boundary_laplacian_printed`, U0M, ASM,
+    TAK only), in the moments of the truncated kernel used (``truncated``:
+    :func:`sphcore.theory.boundary_laplacian`), the continuous scheme's wall node and the
+    eulerian scheme's wall probe (`sphcore.schemes.probes`).
 
-    The differences are reported in units of the 1/h^2 scale of the operator
-    (``*_err_h2`` = (value - theory) h^2), so zero theory values (ASM, TAK p = 1)
-    are comparable too.
+    Each comparison is named for what it compares, in units of the 1/h^2 scale of the
+    operator so that zero values (ASM, TAK p = 1) are comparable too: ``A_minus_B_h2`` =
+    (A - B) h^2.
     """
     k = kernels.make(kernel, kernel_dim, support)
     m = kernels.moments(k)
@@ -147,14 +153,15 @@ def laplacian_boundary_table(extensions_=("U0M", "ASM", "TAK", "TAKR"), powers=(
     for ext in extensions_:
         for p in powers:
             for h in hs:
-                th = theory.boundary_laplacian(ext, p, h, m)
-                paper = theory.boundary_laplacian_paper(ext, p, h, m) if ext in ("U0M", "ASM", "TAK") \
-                    else math.nan
+                truncated = theory.boundary_laplacian(ext, p, h, m)
+                printed = theory.boundary_laplacian_printed(ext, p, h) if ext in PRINTED else math.nan
                 cont = probes.continuous_wall_laplacian(ext, p, h, hdx_continuous, kernel, kernel_dim, support)
                 eul = probes.eulerian_wall_probe(ext, p, h, hdx_eulerian, kernel, kernel_dim, support)
                 rows.append({"extension": ext, "p": p, "h": h, "h_label": fraction_label(h),
-                             "theory": th, "paper": paper, "continuous": cont, "eulerian": eul,
-                             "continuous_err_h2": (cont - th) * h * h, "eulerian_err_h2": (eul - th) * h * h,
+                             "printed": printed, "truncated": truncated, "continuous": cont, "eulerian": eul,
+                             "truncated_minus_printed_h2": (truncated - printed) * h * h,
+                             "continuous_minus_truncated_h2": (cont - truncated) * h * h,
+                             "eulerian_minus_truncated_h2": (eul - truncated) * h * h,
                              "hdx_continuous": hdx_continuous, "hdx_eulerian": hdx_eulerian})
     return pd.DataFrame(rows)
 
@@ -162,10 +169,11 @@ def laplacian_boundary_table(extensions_=("U0M", "ASM", "TAK", "TAKR"), powers=(
 # -- slip estimators (docs/measurements.md) -------------------------------------------------------
 
 def slip_estimators_table(ds: xr.Dataset) -> pd.DataFrame:
-    """The stationary slip of every run of `ds` by the estimators of `sphcore.slip`, from its
-    final profile: ``naive`` (u itself from two layers), ``linear`` (the deviation u - u*
-    from two layers: the reported slip) and ``quadratic`` (the deviation from three layers);
-    both walls averaged. The continuous scheme reads its wall node (all three equal).
+    """The slip of every run of `ds` at its final state (``state``, :func:`sphcore.selection.state`)
+    by the estimators of `sphcore.slip`, from its final profile: ``naive`` (u itself from two
+    layers), ``linear`` (the deviation u - u* from two layers: the reported slip) and
+    ``quadratic`` (the deviation from three layers); both walls averaged. The continuous scheme
+    reads its wall node (all three equal).
     ``bias_over_A_dx2`` = (naive - linear)/(A dx^2), A = -gradP/(2 mu): 0.75 for Poiseuille."""
     rows = []
     for one in runs(ds):
@@ -184,7 +192,8 @@ def slip_estimators_table(ds: xr.Dataset) -> pd.DataFrame:
                      "h": float(one["h"].item()), "h_label": fraction_label(float(one["h"].item())),
                      "hdx": float(one.attrs["hdx_requested"]),
                      "hdx_label": fraction_label(float(one.attrs["hdx_requested"])),
-                     "stop_reason": one.attrs["stop_reason"], "slip": float(one["slip"]), **values,
+                     "stop_reason": one.attrs["stop_reason"], "state": state(one), "slip": float(one["slip"]),
+                     **values,
                      "bias_over_A_dx2": (values["naive"] - values["linear"]) / scale if scale else math.nan,
                      "quadratic_over_linear": values["quadratic"] / values["linear"] if values["linear"] else math.nan})
     table = pd.DataFrame(rows)

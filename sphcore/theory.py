@@ -12,10 +12,21 @@ Boundary Laplacian of u = U_B + x^p (sec. III):
 - eq. (11) ASM: 0
 - eq. (12) TAK: 0 (p = 1), 2 h^{p-2} K_p (p >= 2)
 - TAKR: the TAK value divided by Gamma(0) = C0/2 (half the kernel in the fluid)
+
+The ``*_printed`` functions are the paper's formulas as printed, with the
+paper's own constants (after eq. 9: M0 = 2, M1 = C1 = 1/sqrt(pi), C0 = 1,
+C2 = 1/2, :data:`PAPER`), not the truncated kernel's: e.g. eq. (10) at p = 1,
+h = 1/10 is 20/sqrt(pi) = 11.28379, where the kernel truncated at 3h gives
+11.28022.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from . import kernels
+
+#: the constants the paper prints after eq. (9), those of the untruncated Gaussian
+PAPER = kernels.untruncated_moments()
 
 
 def boundary_laplacian(extension: str, p: int, h: float, m) -> float:
@@ -36,19 +47,33 @@ def boundary_laplacian(extension: str, p: int, h: float, m) -> float:
     raise ValueError(f"no closed form for extension {extension!r}")
 
 
-def boundary_laplacian_paper(extension: str, p: int, h: float, m) -> float:
-    """The printed forms of eq. (10)-(12), with (p-1) C_{p-2} (exact for the untruncated kernel)."""
-    C = {0: m.C0, 1: m.C1, 2: m.C2}
+def boundary_laplacian_printed(extension: str, p: int, h: float) -> float:
+    """Eq. (10)-(12) as printed, with the paper's constants (:data:`PAPER`): U0M 2 M1/h (p = 1),
+    1 (p = 2), h^{p-2} (p-1) C_{p-2} (p > 2); ASM 0; TAK 0 (p = 1), h^{p-2} (p-1) C_{p-2} (p > 1)
+    (C0 = 1: the printed 1 of U0M's p = 2 is the same form)."""
+    if extension not in ("U0M", "ASM", "TAK"):
+        raise ValueError(f"the paper prints no boundary Laplacian for {extension!r}")
+    if p < 1:
+        raise ValueError(f"p must be >= 1, got {p}")
+    if p > 3:
+        raise ValueError("the printed constants go up to p = 3")
     if extension == "ASM":
         return 0.0
     if p == 1:
-        return 2.0 * m.M1 / h if extension == "U0M" else 0.0
-    return h ** (p - 2) * (p - 1) * C[p - 2]
+        return 2.0 * PAPER["M1"] / h if extension == "U0M" else 0.0
+    return h ** (p - 2) * (p - 1) * PAPER[f"C{p - 2}"]
 
 
 def interior_laplacian_x2(m) -> float:
     """<Lap x^2> far from walls: twice the second moment of F, 2 int y_d^2 F = 4 K2 (exact: 2)."""
     return 2.0 * m.F2
+
+
+def interior_stationary_factor(m) -> float:
+    """The truncated kernel's stationary Poiseuille profile far from the walls, over u*: the interior
+    balance mu <Lap u> = gradP with <Lap x^2> = 4 K2 instead of 2 gives u = u*/(2 K2). Its
+    |1/(2 K2) - 1| u* is the floor of the stationary error that no h removes (docs/kernel.md)."""
+    return 2.0 / interior_laplacian_x2(m)
 
 
 def discontinuous_wall_laplacian(extension: str, jump: float, h: float, m, p: int | None = None) -> float:
@@ -85,10 +110,13 @@ def first_step_slip(extension: str, gradp: float, mu: float, rho: float, h: floa
     return dt / rho * (-gradp + wall_laplacian_start(extension, gradp, mu, h, m))
 
 
-def first_step_slip_paper(extension: str, gradp: float, rho: float, h: float, dt: float, m) -> float:
-    """The printed eq. (22), (28), (35)."""
-    factor = {"U0M": m.M1 / h + 0.5, "ASM": 1.0, "TAK": 0.5}[extension]
-    return -dt * gradp * factor / rho
+def first_step_slip_printed(extension: str, gradp: float, rho: float, h: float, dt: float) -> float:
+    """Eq. (22), (28), (35) as printed, with the paper's M1 = 1/sqrt(pi) (:data:`PAPER`):
+    -dt gradP (M1/h + 1/2), -dt gradP, -dt gradP/2 (divided by rho, which the paper sets to 1)."""
+    factors = {"U0M": PAPER["M1"] / h + 0.5, "ASM": 1.0, "TAK": 0.5}
+    if extension not in factors:
+        raise ValueError(f"the paper prints no first-step slip for {extension!r}")
+    return -dt * gradp * factors[extension] / rho
 
 
 def asm_residual_slip(gradp: float, mu: float, h: float, m) -> float:

@@ -97,7 +97,26 @@ def test_slip_fits_table_rows_and_eq_32_ratio_with_non_default_physics(tmp_path,
     assert asm.a_over_eq32 == pytest.approx(1.0, abs=1e-9)
     assert asm.eq32_coefficient == pytest.approx(4.0 / (2 * M.M0 * 1.1))
     assert asm.h_range == "1/30 .. 1/10" and asm.n == 4
+    assert set(table.state) == {"stop_rule"}  # fake runs of 123 Euler steps
     # continuous TAK has no stationary slip (first_step_only): no row
+
+
+def test_slip_fits_fit_each_state_apart_and_skip_runs_of_one_step(tmp_path, make_result):
+    """A steady solve is the stationary state, an Euler run the stop rule's: one fit each; a run
+    that met eq. (18) at its first step (TAKR from u*) has no residual slip and no fit."""
+    paths = []
+    for integ, steps, ext in (("euler", 200, "ASM"), ("steady", 0, "ASM"), ("euler", 1, "TAKR")):
+        for h in (1 / 10, 1 / 20, 1 / 30):
+            r = make_result(scheme="eulerian", extension=ext, h=h, hdx=20, gradp=-2.0, mu=0.6, integrator=integ)
+            r.steps = steps
+            r.slip_bottom = r.slip_top = (1.0 if integ == "steady" else 0.9) * -(-2.0) * h ** 2 / (2 * M.M0 * 0.6)
+            paths.append(io.write(r, tmp_path / f"{ext}_{integ}_{round(1 / h)}.nc"))
+    ds = selection.load_runs(paths)
+    assert sorted(selection.state(ds)) == ["first_step"] * 3 + ["stationary"] * 3 + ["stop_rule"] * 3
+    table = tables.slip_fits_table(ds).set_index("state")
+    assert list(table.extension) == ["ASM", "ASM"]
+    assert table.loc["stationary", "a_over_eq32"] == pytest.approx(1.0, rel=1e-9)
+    assert table.loc["stop_rule", "a_over_eq32"] == pytest.approx(0.9, rel=1e-9)
 
 
 def test_slip_fits_refuse_mixed_physics(tmp_path, make_result):
@@ -118,11 +137,19 @@ def test_first_step_slip_table_matches_eq_22_28_35_on_real_runs(tmp_path, gradp,
     table = tables.first_step_slip_table(selection.load_runs(paths))
     assert len(table) == 6
     cont = table[table.scheme == "continuous"]
-    np.testing.assert_allclose(cont.dv1, cont.theory, rtol=1e-9)  # the wall node: exact
+    np.testing.assert_allclose(cont.dv1, cont.truncated, rtol=1e-9)  # the wall node: exact
+    np.testing.assert_allclose(cont.dv1_over_truncated, 1.0, rtol=1e-9)
     np.testing.assert_allclose(cont.v1, cont.dv1, atol=1e-15)  # u*(0) = 0
-    np.testing.assert_allclose(cont.theory, cont.paper, rtol=5e-3)  # truncation ~1e-3
+    np.testing.assert_allclose(cont.truncated, cont.printed, rtol=5e-3)  # truncation ~1e-3
+    # the printed column is eq. (22), (28), (35) with the paper's M1 = 1/sqrt(pi), over rho
+    factor = {"U0M": 1 / (math.sqrt(math.pi) * (1 / 20)) + 0.5, "ASM": 1.0, "TAK": 0.5}
+    np.testing.assert_allclose(table.printed, [-dt * gradp * factor[e] / rho for e, dt in
+                                               zip(table.extension, table.dt)], rtol=1e-14)
+    # TAK's truncated-kernel first step is 2 (1 - K2) of the printed -dt gradP/2: 0.11 % more
+    tak = cont.set_index("extension").loc["TAK"]
+    assert tak.dv1_over_printed == pytest.approx(2 * (1 - M.K2), rel=1e-9)
     eul = table[table.scheme == "eulerian"]
-    np.testing.assert_allclose(eul.dv1, eul.theory, rtol=0.15)  # extrapolated from the layers
+    np.testing.assert_allclose(eul.dv1, eul.truncated, rtol=0.15)  # extrapolated from the layers
     assert set(table.extension) == {"U0M", "ASM", "TAK"}
 
 
@@ -158,12 +185,22 @@ def test_eulerian_probe_asm_is_zero_and_takeda_limit_uses_u_b():
         probes.eulerian_wall_probe("U0M", 2, 1 / 15, 40))
 
 
-def test_laplacian_boundary_table_columns():
+def test_laplacian_boundary_table_carries_the_printed_and_the_truncated_forms():
+    """U0M p = 1, h = 1/10: printed 2/(sqrt(pi) h) = 11.28379; the truncated kernel's 2 M1/h =
+    11.28022, which the continuous wall node gives to rounding; TAKR has no printed form."""
     table = tables.laplacian_boundary_table(("U0M", "TAKR"), (1, 2), (1 / 10,), 6, 12)
     assert len(table) == 4
-    assert {"theory", "paper", "continuous", "eulerian", "continuous_err_h2", "eulerian_err_h2"} <= set(table)
-    assert table.set_index(["extension", "p"]).loc[("TAKR", 2), "paper"] != table.loc[0, "paper"]
-    assert math.isnan(table.set_index(["extension", "p"]).loc[("TAKR", 2), "paper"])
+    assert {"printed", "truncated", "continuous", "eulerian", "truncated_minus_printed_h2",
+            "continuous_minus_truncated_h2", "eulerian_minus_truncated_h2"} <= set(table)
+    rows = table.set_index(["extension", "p"])
+    u0m = rows.loc[("U0M", 1)]
+    assert u0m.printed == pytest.approx(20 / math.sqrt(math.pi), rel=1e-15)
+    assert u0m.printed == pytest.approx(11.28379, abs=5e-6) and u0m.truncated == pytest.approx(11.28022, abs=5e-6)
+    assert u0m.continuous == pytest.approx(u0m.truncated, rel=1e-12)
+    assert u0m.truncated_minus_printed_h2 == pytest.approx((u0m.truncated - u0m.printed) / 100, rel=1e-12)
+    assert rows.loc[("U0M", 2), "printed"] == 1.0  # eq. (10) prints 1 for p = 2; the kernel gives 2 K2
+    assert rows.loc[("U0M", 2), "truncated"] == pytest.approx(2 * M.K2)
+    assert math.isnan(rows.loc[("TAKR", 2), "printed"]) and math.isnan(rows.loc[("TAKR", 2), "truncated_minus_printed_h2"])
 
 
 # -- tables on disk -------------------------------------------------------------------

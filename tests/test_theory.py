@@ -14,8 +14,30 @@ M = kernels.moments(kernels.make())
 @pytest.mark.parametrize("h", [1 / 17, 1 / 45])
 def test_moment_forms_reduce_to_the_printed_forms(ext, p, h):
     ours = theory.boundary_laplacian(ext, p, h, M)
-    printed = theory.boundary_laplacian_paper(ext, p, h, M)
+    printed = theory.boundary_laplacian_printed(ext, p, h)
     assert ours == pytest.approx(printed, rel=3e-3, abs=1e-12)  # truncation only (p=3: 2.5e-3)
+
+
+@pytest.mark.parametrize("h", [1 / 10, 1 / 20, 1 / 37])
+def test_the_printed_forms_use_the_papers_constants_not_the_truncated_kernels(h):
+    """Eq. (10) p = 1 is 2 M1/h with the paper's M1 = 1/sqrt(pi) (11.28379 at h = 1/10); the kernel
+    truncated at 3h has M1 = 1/sqrt(pi) - 1.79e-4, so its form is 3.2e-4 lower."""
+    assert theory.boundary_laplacian_printed("U0M", 1, h) == pytest.approx(2 / (math.sqrt(math.pi) * h), rel=1e-15)
+    truncated = theory.boundary_laplacian("U0M", 1, h, M)
+    assert truncated / theory.boundary_laplacian_printed("U0M", 1, h) - 1 == pytest.approx(
+        (M.M1 - 1 / math.sqrt(math.pi)) * math.sqrt(math.pi), rel=1e-12)
+    assert M.M1 - 1 / math.sqrt(math.pi) == pytest.approx(-1.79e-4, abs=5e-7)
+    # the printed p = 2 value of eq. (10) is 1; p = 3 is h (p - 1) C1 = 2 h/sqrt(pi)
+    assert theory.boundary_laplacian_printed("U0M", 2, h) == 1.0
+    assert theory.boundary_laplacian_printed("TAK", 3, h) == pytest.approx(2 * h / math.sqrt(math.pi))
+    assert theory.boundary_laplacian_printed("U0M", 1, 0.1) == pytest.approx(11.28379, abs=5e-6)
+
+
+def test_printed_forms_exist_only_for_the_papers_extensions():
+    with pytest.raises(ValueError, match="TAKR"):
+        theory.boundary_laplacian_printed("TAKR", 1, 0.1)
+    with pytest.raises(ValueError, match="ADAMI"):
+        theory.first_step_slip_printed("ADAMI", -9.8, 1.0, 0.1, 1e-3)
 
 
 def test_asm_coefficient_with_the_paper_constants():
@@ -26,9 +48,31 @@ def test_asm_coefficient_with_the_paper_constants():
 
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK"])
 def test_first_step_slips_reduce_to_eq_22_28_35(ext):
-    g, mu, rho, h, dt = -4.2, 1.3, 1.0, 1 / 25, 1e-4
+    g, mu, rho, h, dt = -4.2, 1.3, 1.7, 1 / 25, 1e-4
     ours = theory.first_step_slip(ext, g, mu, rho, h, dt, M)
-    assert ours == pytest.approx(theory.first_step_slip_paper(ext, g, rho, h, dt, M), rel=2e-3)
+    printed = theory.first_step_slip_printed(ext, g, rho, h, dt)
+    assert ours == pytest.approx(printed, rel=2e-3)
+    closed = {"U0M": 1 / (math.sqrt(math.pi) * h) + 0.5, "ASM": 1.0, "TAK": 0.5}[ext]
+    assert printed == pytest.approx(-dt * g * closed / rho, rel=1e-15)
+
+
+def test_eq_22_as_printed_at_the_papers_values():
+    """Eq. (22) with M1 = 1/sqrt(pi), h = 1/10 and the run's dt = c_visc h^2/nu: 0.101127 m/s."""
+    dt = 0.125 * 0.1 ** 2 / 0.744
+    assert theory.first_step_slip_printed("U0M", -9.8, 1.0, 0.1, dt) == pytest.approx(0.101127, abs=5e-7)
+    # the truncated kernel's first step, 2 K2 for the paper's 1: TAK (35) is 1 - K2 = 0.50056 for 1/2
+    assert theory.first_step_slip("TAK", -9.8, 0.744, 1.0, 0.1, dt, M) / theory.first_step_slip_printed(
+        "TAK", -9.8, 1.0, 0.1, dt) == pytest.approx(2 * (1 - M.K2), rel=1e-12)
+
+
+@pytest.mark.parametrize("gradp, mu", [(-9.8, 0.744), (-3.0, 1.7)])
+def test_the_interior_stationary_profile_of_the_truncated_kernel(gradp, mu):
+    """mu <Lap u> = gradP in the interior with <Lap x^2> = 4 K2: u = u*/(2 K2), 1.1e-3 above u*."""
+    factor = theory.interior_stationary_factor(M)
+    assert factor == pytest.approx(1 / (2 * M.K2))
+    assert factor - 1 == pytest.approx(1.112e-3, abs=1e-6)
+    A = -gradp / (2 * mu)
+    assert mu * factor * A * -theory.interior_laplacian_x2(M) == pytest.approx(gradp, rel=1e-14)
 
 
 def test_startup_series_limits():
