@@ -6,21 +6,28 @@ Every figure function takes the runs its pipeline rule lists (the scalars of
 (:func:`sphcore.selection.runs`) and returns a matplotlib Figure; :func:`save`
 writes the PDF and the PNG with the sphcore version and git commit in their
 metadata. The look (fonts, sizes, line widths) is the pipeline's
-``matplotlibrc``, applied with :func:`style`.
+``matplotlibrc``, applied with :func:`style`. Every series differs from its
+neighbours by line style or marker as well as by colour, and the colours of
+the extensions and of the smoothing lengths step in lightness, so a figure
+printed in grey reads the same; legends sit below the panels.
 
 Kinds of figure (:data:`FIGURES` names each one):
 
 - :func:`lap_profiles` (Fig. 6, 11, 15): mu*<Lap u>(x2) at the first and the
-  last step, with gradP (the stationary balance) and the eq. (10)/(11) wall value;
+  last step, with gradP (the stationary balance) and the eq. (10)/(11) wall
+  value, beside the last step's residual mu*<Lap u> - gradP against the band
+  of the stop rule (eq. 18);
 - :func:`wall_series` (Fig. 7, 8, 13, 14): velocity or mu*<Lap u> at the wall
-  against time, one line per h, on the paper's linear time range (and, for the
-  Laplacian, zoomed to the paper's axis) beside the whole run on a log time
-  axis, with the eq. (10)/(11) start values, the gradP limit and, for ASM, the
+  against time, one line per h, on a linear time axis (Fig. 8: the paper's
+  axes, the only ones its text gives) beside the whole run on a log time axis,
+  with the eq. (10)/(11) start values, the gradP limit and, for ASM, the
   eq. (32) residual slip;
 - :func:`error_profiles` (Fig. 9, 12, 16): |u - u*| at the paper's stop rule
-  (eq. 18) and at the true stationary state (the steady solve), side by side;
-- :func:`slip_panels` (Fig. 10, 17): slip against h with the least-squares fit
-  v = a h^2 + b h (eq. 27) per extension and eq. (32) for ASM.
+  (eq. 18) and at the true stationary state (the steady solve), side by side,
+  the latter with the truncated kernel's floor;
+- :func:`slip_panels` (Fig. 10, 17): slip against h on linear axes, where the
+  curvature of eq. (27)'s v = a h^2 + b h shows, and v/h against h, where the
+  same fit is the straight line a h + b, with eq. (32) for ASM.
 """
 from __future__ import annotations
 
@@ -29,11 +36,18 @@ import math
 
 import numpy as np
 
-from . import io, selection, tables, theory
+from . import extensions, io, selection, tables, theory
 
-EXT_COLORS = {"U0M": "C0", "ASM": "C1", "TAK": "C2", "TAKR": "C3", "TAKC": "C4", "ADAMI": "C5"}
+#: one colour per extension, stepping in lightness (grey 0, 56, 96, 132, 165, 196 of 255), one
+#: marker and one line style each
+EXT_COLORS = {"U0M": "#000000", "ASM": "#0b3d91", "TAK": "#c0392b", "TAKR": "#3cb44b", "TAKC": "#ef9f00",
+              "ADAMI": "#a6cee3"}
 EXT_MARKERS = {"U0M": "o", "ASM": "s", "TAK": "^", "TAKR": "v", "TAKC": "D", "ADAMI": "P"}
+EXT_LINES = {"U0M": "-", "ASM": "--", "TAK": "-.", "TAKR": ":", "TAKC": (0, (6, 2)), "ADAMI": (0, (2, 1, 2, 3))}
+#: the line style of each scheme where several share a panel
+SCHEME_LINES = {"continuous": ":", "eulerian": "-", "lagrangian": "--"}
 EQ_START = {"U0M": "eq. (10)", "ASM": "eq. (11)", "TAK": "eq. (12)", "TAKR": "TAKR"}
+FIRST, LAST, BALANCE = "#c0392b", "#0b3d91", "0.45"  # the first and last step, and gradP
 
 LAP_LABEL = r"$\mu\langle\Delta u\rangle$ (Pa/m)"
 U_WALL_LABEL = r"velocity at the wall $u(0)$ (m/s)"
@@ -69,18 +83,52 @@ def save(fig, pdf, png, prov: dict | None = None) -> None:
     pyplot().close(fig)
 
 
-def _h_colors(hs):
-    """One colour per h, dark for small h."""
+def ext_label(ext: str) -> str:
+    """'TAKC (beyond the paper)' for the extensions the paper does not have."""
+    return ext if ext in extensions.PAPER else f"{ext} (beyond the paper)"
+
+
+def ext_style(ext: str) -> dict:
+    """Colour, marker and line style of an extension; hollow markers beyond the paper."""
+    color = EXT_COLORS.get(ext, "k")
+    return {"color": color, "marker": EXT_MARKERS.get(ext, "o"), "ls": EXT_LINES.get(ext, "-"),
+            "mfc": color if ext in extensions.PAPER else "white", "mec": "k" if color == EXT_COLORS["ADAMI"] else color}
+
+
+#: the line styles of the h of a figure, in turn with its colours
+H_LINES = ["-", "--", "-.", ":", (0, (6, 2)), (0, (2, 1, 2, 3))]
+
+
+def h_styles(hs) -> dict:
+    """One (colour, line style) per h: dark and solid for the largest h, lighter with every
+    smaller h (viridis 0 ... 0.85, so the last stays visible on white)."""
     import matplotlib
 
     cmap = matplotlib.colormaps["viridis"]
-    hs = sorted(set(float(h) for h in hs), reverse=True)
+    hs = sorted({float(h) for h in hs}, reverse=True)
     n = max(len(hs) - 1, 1)
-    return {h: cmap(0.85 * i / n) for i, h in enumerate(hs)}
+    return {h: {"color": cmap(0.85 * i / n), "ls": H_LINES[i % len(H_LINES)]} for i, h in enumerate(hs)}
 
 
-def _color(colors, h):
-    return min(colors.items(), key=lambda kv: abs(kv[0] - h))[1]
+def h_style(styles, h):
+    return min(styles.items(), key=lambda kv: abs(kv[0] - h))[1]
+
+
+def below(fig, handles=None, labels=None, ncol=3, **kwargs):
+    """The figure's legend below its panels (it covers no data)."""
+    if handles is None:
+        handles, labels = [], []
+        for ax in fig.axes:
+            for hd, lb in zip(*ax.get_legend_handles_labels()):
+                if lb not in labels:
+                    handles.append(hd)
+                    labels.append(lb)
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncol=min(ncol, len(handles)), **kwargs)
+
+
+def panel_title(ax, letter: str, text: str, **kwargs):
+    ax.set_title(f"({letter}) {text}", **{"fontsize": 9, **kwargs})
 
 
 def _hdx_text(runs) -> str:
@@ -97,6 +145,10 @@ def _describe(one) -> str:
 def _physics(ds) -> str:
     return (f"gradP = {selection.common(ds, 'gradp'):g} Pa/m, mu = {selection.common(ds, 'mu'):g} Pa s, "
             f"rho = {selection.common(ds, 'rho'):g} kg/m$^3$")
+
+
+STATE_TEXT = {"stationary": "stationary state (steady solve)", "stop_rule": "at the stop rule, eq. (18)",
+              "first_step": "after the first step", "t_max": "at t_max", "diverged": "diverged"}
 
 
 def _one(ds, **coords):
@@ -116,140 +168,189 @@ def _need(ds, **coords):
 # -- Fig. 6, 11, 15 ---------------------------------------------------------------------
 
 def lap_profiles(ds, scheme, extension, h, hdx=None, integrator=None, title=""):
-    """mu*<Lap u>(x2) at the first step (t = 0, the exact u*) and the last step."""
+    """(a) mu*<Lap u>(x2) at the first step (t = 0, the exact u*) and at the last step, with
+    gradP and the wall value of eq. (10)/(11); (b) the last step's residual mu*<Lap u> - gradP,
+    which the stop rule (eq. 18) holds within +-tol: on the scale of (a) it lies on gradP."""
     plt = pyplot()
     one = _one(ds, scheme=scheme, extension=extension, h=h, hdx_requested=hdx, integrator=integrator)
     m = selection.moments_of(ds)
-    gradp, mu = float(one["gradp"].item()), float(one["mu"].item())
+    gradp, mu, tol = (float(one[k].item()) for k in ("gradp", "mu", "tol"))
     x2 = one["x2"].values
-    fig, ax = plt.subplots()
+    width, height = plt.rcParams["figure.figsize"]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(1.7 * width, 1.15 * height))
     lap = one["lap"]
     t_first, t_last = float(one["t"].values[0]), float(one["t"].values[-1])
-    ax.plot(x2, lap.isel(t=0).values, color="C3", label=f"first step (t = {t_first:g} s, u = u*)")
-    ax.plot(x2, lap.isel(t=-1).values, color="C0",
-            label=f"last step (t = {t_last:.3g} s, {one['stop_reason'].item()})")
-    ax.axhline(gradp, color="k", ls="--", lw=0.9, zorder=5,
-               label=f"gradP = {gradp:g} Pa/m (stationary balance)")
+    last = f"last step (t = {t_last:.3g} s, {STATE_TEXT[selection.state(one)]})"
+    a.axhline(gradp, color=BALANCE, ls=":", lw=1.0, zorder=1, label=f"gradP = {gradp:g} Pa/m (stationary balance)")
+    a.plot(x2, lap.isel(t=0).values, color=FIRST, ls="-", zorder=3, label=f"first step (t = {t_first:g} s, u = u*)")
+    a.plot(x2, lap.isel(t=-1).values, color=LAST, ls="--", lw=2.0, zorder=4, label=last)
     start = theory.wall_laplacian_start(extension, gradp, mu, float(h), m)
     values = [lap.values.min(), lap.values.max(), gradp]
     if extension in EQ_START:
-        ax.plot([0.0, 1.0], [start, start], ls="none", marker="D", mfc="none", color="k", zorder=6, clip_on=False,
-                label=f"theory at the walls, t = 0, {EQ_START[extension]}: {start:.4g} Pa/m")
+        a.plot([0.0, 1.0], [start, start], ls="none", marker="D", mfc="none", color="k", zorder=6, clip_on=False,
+               label=f"wall value at t = 0, {EQ_START[extension]} (truncated kernel): {start:.4g} Pa/m")
         values.append(start)
     lo, hi = min(values), max(values)
-    ax.set_ylim(lo - 0.06 * (hi - lo), hi + 0.06 * (hi - lo))
-    ax.set_xlabel(r"$x_2$ (m)")
-    ax.set_ylabel(LAP_LABEL)
-    ax.set_xlim(0.0, 1.0)
-    ax.set_title(f"{title or _describe(one)}\n{_physics(ds)}")
-    ax.legend(loc="best")
+    a.set_ylim(lo - 0.06 * (hi - lo), hi + 0.06 * (hi - lo))
+    a.set_ylabel(LAP_LABEL)
+    panel_title(a, "a", "first and last step")
+    residual = lap.isel(t=-1).values - gradp
+    b.axhspan(-tol, tol, color="0.88", zorder=0, label=f"eq. (18): |residual| <= tol = {tol:g} Pa/m")
+    b.axhline(0.0, color=BALANCE, ls=":", lw=1.0)
+    b.plot(x2, residual, color=LAST, ls="--", lw=2.0)
+    reach = max(float(np.max(np.abs(residual))), tol)
+    b.set_ylim(-1.25 * reach, 1.25 * reach)
+    b.set_ylabel(r"last step: $\mu\langle\Delta u\rangle - \nabla P$ (Pa/m)")
+    panel_title(b, "b", "the last step's residual")
+    for ax in (a, b):
+        ax.set_xlabel(r"$x_2$ (m)")
+        ax.set_xlim(0.0, 1.0)
+    fig.suptitle(f"{title or _describe(one)}\n{_physics(ds)}")
+    below(fig, ncol=2)
     return fig
 
 
 # -- Fig. 7, 8, 13, 14 -------------------------------------------------------------------
 
-def wall_series(ds, scheme, extension, h, hdx=None, integrator=None, quantity="u_wall", t_max_plot=0.08,
+def _starts(ax, extension, gradp, mu, hs, m, styles, clip):
+    """The t = 0 wall values of eq. (10)/(11), one diamond per h; one for all when they coincide
+    (ASM: 0 for every h)."""
+    values = {hh: theory.wall_laplacian_start(extension, gradp, mu, hh, m) for hh in hs}
+    spread = max(values.values()) - min(values.values())
+    if spread <= 1e-9 * max(1.0, max(abs(v) for v in values.values())):
+        ax.plot([0.0], [next(iter(values.values()))], marker="D", mfc="none", color="k", ls="none", ms=7,
+                clip_on=clip, zorder=6)
+        return True
+    for hh, v in values.items():
+        ax.plot([0.0], [v], marker="D", mfc="none", color=h_style(styles, hh)["color"], ls="none", clip_on=clip,
+                zorder=6)
+    return False
+
+
+def wall_series(ds, scheme, extension, h, hdx=None, integrator=None, quantity="u_wall", t_max_plot=None,
                 zoom=None, title=""):
     """u_wall(t) (quantity='u_wall') or mu*<Lap u>_wall(t) (quantity='lap_wall'), one line per h.
 
-    Panels: the paper's linear time range [0, t_max_plot]; for the Laplacian the same
-    zoomed to the paper's axis `zoom` = (low, high) Pa/m; the whole run on a logarithmic
-    time axis from the first step. lap_wall: the start values of eq. (10)/(11)
-    (theory.wall_laplacian_start) at t = 0 and the limit gradP; u_wall of ASM: the
-    eq. (32) residual slip of each h, dotted.
+    Panels: a linear time axis, from 0 to `t_max_plot` (the paper's axis, when its text gives
+    one: Fig. 8) or to the end of the longest run; for the Laplacian with `zoom` = (low, high)
+    Pa/m the same on the paper's y axis; the whole run on a logarithmic time axis from the
+    first step. lap_wall: the start values of eq. (10)/(11) (theory.wall_laplacian_start) at
+    t = 0 and the limit gradP; u_wall of ASM: the eq. (32) residual slip of each h, dotted.
     """
     plt = pyplot()
     sub = _need(ds, scheme=scheme, extension=extension, h=list(h), hdx_requested=hdx, integrator=integrator)
     m = selection.moments_of(sub)
     gradp, mu = selection.common(sub, "gradp"), selection.common(sub, "mu")
-    colors = _h_colors(sub["h"].values)
+    styles = h_styles(sub["h"].values)
     runs = list(selection.runs(sub))
-    views = ["paper", "zoom", "log"] if quantity == "lap_wall" and zoom else ["paper", "log"]
+    t_end = max(float(one["t_wall"].values[-1]) for one in runs)
+    t_lin = t_max_plot if t_max_plot else 1.04 * t_end
+    views = ["linear", "zoom", "log"] if quantity == "lap_wall" and zoom else ["linear", "log"]
     width, height = plt.rcParams["figure.figsize"]
-    fig, axes = plt.subplots(1, len(views), figsize=(0.62 * width * len(views), 1.05 * height), squeeze=False)
-    for ax, view in zip(axes[0], views):
+    fig, axes = plt.subplots(1, len(views), figsize=(0.62 * width * len(views), 1.1 * height), squeeze=False)
+    one_start = False
+    for n, (ax, view) in enumerate(zip(axes[0], views)):
         for one in runs:
             hh = float(one["h"].item())
-            c = _color(colors, hh)
+            st = h_style(styles, hh)
             t, y = one["t_wall"].values, one[quantity].values
-            keep = t > 0 if view == "log" else t <= 1.02 * t_max_plot
-            ax.plot(t[keep], y[keep], color=c, label=f"h = {selection.fraction_label(hh)}")
-            if quantity == "lap_wall" and view != "log":
-                ax.plot([0.0], [theory.wall_laplacian_start(extension, gradp, mu, hh, m)], marker="D", mfc="none",
-                        color=c, ls="none", clip_on=view == "zoom", zorder=6)
-            elif quantity == "u_wall" and extension == "ASM":
-                ax.axhline(theory.asm_residual_slip(gradp, mu, hh, m), color=c, ls=":", lw=1.0)
+            keep = t > 0 if view == "log" else t <= 1.02 * t_lin
+            ax.plot(t[keep], y[keep], color=st["color"], ls=st["ls"], label=f"h = {selection.fraction_label(hh)}")
+            if quantity == "u_wall" and extension == "ASM":
+                ax.axhline(theory.asm_residual_slip(gradp, mu, hh, m), color=st["color"], ls=":", lw=1.0)
+        if quantity == "lap_wall" and view != "log":
+            one_start = _starts(ax, extension, gradp, mu, [float(x) for x in sub["h"].values], m, styles,
+                                clip=view == "zoom")
         if quantity == "lap_wall":
-            ax.axhline(gradp, color="k", ls="--", lw=0.9, zorder=5)
+            ax.axhline(gradp, color=BALANCE, ls=":", lw=1.2, zorder=5)
         else:
             ax.axhline(0.0, color="0.6", lw=0.6)
+        letter = "abc"[n]
         if view == "log":
             ax.set_xscale("log")
             ax.set_xlabel("time t (s), from the first step")
-            ax.set_title("the whole run", fontsize=9)
+            panel_title(ax, letter, "the whole run, logarithmic time")
         else:
-            ax.set_xlim(0.0, t_max_plot)
+            ax.set_xlim(0.0, t_lin)
             ax.set_xlabel("time t (s)")
-            ax.set_title(f"the paper's range, t <= {t_max_plot:g} s" if view == "paper" else
-                         f"zoomed to the paper's axis, {zoom[0]:g} ... {zoom[1]:g} Pa/m", fontsize=9)
-        if view == "zoom":
-            ax.set_ylim(*zoom)
+            if view == "zoom":
+                ax.set_ylim(*zoom)
+                panel_title(ax, letter, f"the paper's axes: t <= {t_lin:g} s, {zoom[0]:g} ... {zoom[1]:g} Pa/m")
+            elif t_max_plot:
+                panel_title(ax, letter, f"linear time, the paper's t <= {t_max_plot:g} s")
+            else:
+                panel_title(ax, letter, "linear time, to the end of the longest run")
         ax.set_ylabel(LAP_WALL_LABEL if quantity == "lap_wall" else U_WALL_LABEL)
-    if quantity == "lap_wall":
-        axes[0][0].plot([], [], marker="D", mfc="none", color="k", ls="none",
-                        label=("start values -gradP/2 (2 M1/h - 1), eq. (10)" if extension == "U0M"
-                               else f"start values, {EQ_START.get(extension, '')}"))
-        axes[0][0].plot([], [], color="k", ls="--", lw=0.9, label=f"limit gradP = {gradp:g} Pa/m")
-    elif extension == "ASM":
-        axes[0][0].plot([], [], color="k", ls=":", label=r"eq. (32): $-\nabla P\, h^2/(2 M_0 \mu)$")
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 4), fontsize=8)
+    if quantity == "lap_wall":
+        start = "start values -gradP/2 (2 M1/h - 1), eq. (10)" if extension == "U0M" else \
+            f"start values, {EQ_START.get(extension, '')}"
+        if one_start:
+            v = theory.wall_laplacian_start(extension, gradp, mu, float(sub["h"].values[0]), m)
+            start = f"start value of every h, {EQ_START.get(extension, '')}: {v:.3g} Pa/m"
+        handles += [plt.Line2D([], [], marker="D", mfc="none", color="k", ls="none"),
+                    plt.Line2D([], [], color=BALANCE, ls=":", lw=1.2)]
+        labels += [start, f"limit gradP = {gradp:g} Pa/m"]
+    elif extension == "ASM":
+        handles.append(plt.Line2D([], [], color="k", ls=":"))
+        labels.append(r"eq. (32): $-\nabla P\, h^2/(2 M_0 \mu)$, one per h")
+    below(fig, handles, labels, ncol=4)
     fig.suptitle(f"{title or scheme + ', ' + extension}, {_hdx_text(sub)}\n{_physics(sub)}")
     return fig
 
 
 # -- Fig. 9, 12, 16 ---------------------------------------------------------------------
 
+def kernel_floor(u_exact, m):
+    """|1/(2 K2) - 1| |u*|: the stationary error the truncated kernel leaves in the interior,
+    whatever h (`theory.interior_stationary_factor`)."""
+    return abs(theory.interior_stationary_factor(m) - 1.0) * np.abs(np.asarray(u_exact, dtype=float))
+
+
 def error_profiles(ds, scheme, extension, h, hdx=None, integrators=("euler", "steady"), title=""):
     """|u - u*|(x2), one line per h, log scale: at the paper's stop rule (eq. 18, the
-    time-stepping integrator) beside the true stationary state (the steady solve), with the
-    floor of the stationary error, |1/(2 K2) - 1| u*(x2): the truncated kernel's interior
-    <Lap x^2> = 4 K2 differs from 2 (`theory.interior_laplacian_x2`)."""
+    time-stepping integrator) beside the true stationary state (the steady solve); the latter
+    with the floor of the stationary error, |1/(2 K2) - 1| u*(x2), which no h removes: the
+    truncated kernel's interior <Lap x^2> = 4 K2 differs from 2 (`theory.interior_laplacian_x2`).
+    The stop rule's state is not bounded by that floor (its remaining transient can cancel it)."""
     plt = pyplot()
     integrators = [i for i in integrators if selection.select(ds, integrator=i).sizes["run"]]
     width, height = plt.rcParams["figure.figsize"]
-    fig, axes = plt.subplots(1, len(integrators), figsize=(0.75 * width * len(integrators), 1.35 * height),
+    fig, axes = plt.subplots(1, len(integrators), figsize=(0.75 * width * len(integrators), 1.3 * height),
                              sharey=True, squeeze=False)
     m = selection.moments_of(ds)
-    floor_factor = abs(2.0 / theory.interior_laplacian_x2(m) - 1.0)
     top, low = 0.0, math.inf
-    for ax, integ in zip(axes[0], integrators):
+    for n, (ax, integ) in enumerate(zip(axes[0], integrators)):
         sub = _need(ds, scheme=scheme, extension=extension, h=list(h), hdx_requested=hdx, integrator=integ)
-        colors = _h_colors(sub["h"].values)
+        styles = h_styles(sub["h"].values)
+        states = set()
         for one in selection.runs(sub):
             hh = float(one["h"].item())
+            states.add(selection.state(one))
             err = np.abs(one["u"].isel(t=-1).values - one["u_exact"].values)
             top = max(top, float(np.max(err)))
             positive = err[err > 0]
             low = min(low, 0.5 * float(positive.min()) if len(positive) else math.inf)
-            ax.plot(one["x2"].values, np.maximum(err, 1e-300), color=_color(colors, hh),
+            st = h_style(styles, hh)
+            ax.plot(one["x2"].values, np.maximum(err, 1e-300), color=st["color"], ls=st["ls"],
                     label=f"h = {selection.fraction_label(hh)}  (max {np.max(err):.2g} m/s)")
-        x = np.linspace(0.0, 1.0, 201)
-        ax.plot(x, floor_factor * np.abs(one["u_exact"].values).max() * 4.0 * x * (1.0 - x), "k:", lw=1.0,
-                label=rf"floor $|1/(2K_2) - 1|\,u^*$ ($\langle\Delta x^2\rangle = 4K_2$ = "
-                      rf"{theory.interior_laplacian_x2(m):.5f}, not 2)")
-        if integ == "steady":
-            ax.set_title("the true stationary state (steady solve)", fontsize=9)
+        if states == {"stationary"}:
+            x = np.linspace(0.0, 1.0, 201)
+            floor = kernel_floor(theory.poiseuille(x, selection.common(sub, "gradp"), selection.common(sub, "mu")), m)
+            low = min(low, 0.3 * float(floor.max()))
+            ax.plot(x, floor, "k:", lw=1.2, label=rf"kernel floor $|1/(2K_2) - 1|\,u^*$ "
+                                                  rf"($\langle\Delta x^2\rangle = 4K_2$ = "
+                                                  rf"{theory.interior_laplacian_x2(m):.5f}, not 2)")
+            panel_title(ax, "ab"[n], "the true stationary state (steady solve)")
         else:
-            ax.set_title(f"at the paper's stop rule: eq. (18), tol = {selection.common(sub, 'tol'):g} Pa/m "
-                         f"({integ})", fontsize=9)
+            panel_title(ax, "ab"[n], f"at the paper's stop rule: eq. (18), tol = {selection.common(sub, 'tol'):g} "
+                                     f"Pa/m ({integ})")
         ax.set_xlim(0.0, 1.0)
         ax.set_xlabel(r"$x_2$ (m)")
         ax.set_ylabel(r"$|u - u^*|$ (m/s)")
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=7)
     axes[0][0].set_yscale("log")
-    floor_max = floor_factor * float(np.abs(one["u_exact"].values).max())
-    axes[0][0].set_ylim(bottom=max(min(low, 0.3 * floor_max), 1e-5 * top), top=3.0 * top)
+    axes[0][0].set_ylim(bottom=max(low, 1e-5 * top), top=3.0 * top)
     fig.suptitle(f"{title or scheme + ', ' + extension}, {_hdx_text(ds)}\n{_physics(ds)}")
     return fig
 
@@ -258,66 +359,84 @@ def error_profiles(ds, scheme, extension, h, hdx=None, integrators=("euler", "st
 
 def _fit_label(ext, fit) -> str:
     sign = "+" if fit["b"] >= 0 else "-"
-    return (f"{ext} fit {fit['a']:.4g} h$^2$ {sign} {abs(fit['b']):.3g} h  "
+    return (f"{ext_label(ext)} fit {fit['a']:.4g} h$^2$ {sign} {abs(fit['b']):.3g} h  "
             f"(R$^2$ = {fit['r2']:.6f}, eq. 27)")
 
 
-def fraction_ticks(ax, hs):
+def fraction_ticks(ax, hs, axis="x"):
     """Ticks at the h of the runs, labelled 1/10, 1/20, ..."""
     from matplotlib.ticker import NullFormatter, NullLocator
 
     hs = sorted(set(float(h) for h in hs))
-    ax.xaxis.set_minor_locator(NullLocator())
-    ax.xaxis.set_minor_formatter(NullFormatter())
-    ax.set_xticks(hs, [selection.fraction_label(h) for h in hs])
+    which = ax.xaxis if axis == "x" else ax.yaxis
+    which.set_minor_locator(NullLocator())
+    which.set_minor_formatter(NullFormatter())
+    (ax.set_xticks if axis == "x" else ax.set_yticks)(hs, [selection.fraction_label(h) for h in hs])
 
 
-def _slip_axes(ax, sub, extensions, panel_title):
+def _slip_axes(top, bottom, sub, extensions_, panel_title_text, letters):
+    """Slip against h (top) and slip/h against h (bottom), both linear, for the runs of `sub`
+    whose state answers the stationary problem (selection.ANSWERS): markers, the eq. (27) fit,
+    eq. (32) for ASM. Returns the states drawn."""
     m = selection.moments_of(sub)
     gradp, mu = selection.common(sub, "gradp"), selection.common(sub, "mu")
     h_all = np.asarray(sub["h"].values, dtype=float)
-    lo, hi = 0.85 * h_all.min(), 1.15 * h_all.max()
-    hh = np.geomspace(lo, hi, 200)
-    positive = True
-    for ext in extensions:
+    hh = np.linspace(0.0, 1.08 * h_all.max(), 200)
+    drawn = set()
+    for ext in extensions_:
         part = selection.select(sub, extension=ext)
         if part.sizes["run"] == 0:
             continue
-        stationary = part.isel(run=np.isin(part["stop_reason"].values, list(selection.STATIONARY)))
+        states = selection.state(part)
+        part = part.isel(run=np.nonzero(np.isin(states, list(selection.ANSWERS)))[0])
+        drawn |= set(states[np.isin(states, list(selection.ANSWERS))])
         h, v = np.asarray(part["h"].values, dtype=float), np.asarray(part["slip"].values, dtype=float)
-        positive &= bool(np.all(v > 0))
-        c, mk = EXT_COLORS.get(ext, "k"), EXT_MARKERS.get(ext, "o")
-        ax.plot(h, v, ls="none", marker=mk, color=c, label=f"{ext} runs")
-        if len(np.unique(stationary["h"].values)) >= 2:
-            fit = tables.fit_slip(stationary["h"].values, stationary["slip"].values)
-            ax.plot(hh, theory.slip_model(hh, fit["a"], fit["b"]), color=c, lw=1.0, label=_fit_label(ext, fit))
+        st = ext_style(ext)
+        mark = dict(ls="none", marker=st["marker"], color=st["color"], mfc=st["mfc"], mec=st["mec"])
+        top.plot(h, v, **mark, label=f"{ext_label(ext)} runs")
+        bottom.plot(h, v / h, **mark)
+        if len(np.unique(h)) >= 2:
+            fit = tables.fit_slip(h, v)
+            line = dict(color=st["color"], ls=st["ls"], lw=1.1)
+            top.plot(hh, theory.slip_model(hh, fit["a"], fit["b"]), **line, label=_fit_label(ext, fit))
+            bottom.plot(hh, fit["a"] * hh + fit["b"], **line)
         if ext == "ASM":
-            ax.plot(hh, theory.asm_residual_slip(gradp, mu, hh, m), color="k", ls="--", lw=0.9,
-                    label=rf"eq. (32): $-\nabla P h^2/(2 M_0 \mu)$ = "
-                          rf"{tables.asm_coefficient(gradp, mu, m):.4g} h$^2$")
-    if positive:
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-    ax.set_xlim(lo, hi)
-    fraction_ticks(ax, h_all)
-    ax.set_xlabel("smoothing length h (m)")
-    ax.set_ylabel("stationary slip at the wall (m/s)")
-    ax.set_title(panel_title)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1, fontsize="x-small")
+            eq32 = dict(color="0.35", ls=(0, (1, 1)), lw=1.4, zorder=1)
+            top.plot(hh, theory.asm_residual_slip(gradp, mu, hh, m), **eq32,
+                     label=rf"eq. (32): $-\nabla P h^2/(2 M_0 \mu)$ = {tables.asm_coefficient(gradp, mu, m):.4g} h$^2$")
+            bottom.plot(hh, theory.asm_residual_slip(gradp, mu, hh, m) / np.maximum(hh, 1e-300), **eq32)
+    for ax in (top, bottom):
+        ax.set_xlim(0.0, hh[-1])
+        ax.axhline(0.0, color="0.6", lw=0.6)
+        fraction_ticks(ax, h_all)
+        ax.tick_params(axis="x", labelsize=8)
+        ax.set_xlabel("smoothing length h (m)")
+    which = " and ".join(STATE_TEXT[s] for s in selection.ANSWERS if s in drawn)
+    top.set_ylabel(f"slip at the wall (m/s),\n{which}")
+    bottom.set_ylabel("slip / h (1/s): eq. (27) is\nthe line a h + b")
+    panel_title(top, letters[0], panel_title_text)
+    panel_title(bottom, letters[1], f"{panel_title_text}: slip / h, intercept b (the O(h) term)")
+    return drawn
 
 
 def slip_panels(ds, panels, title=""):
-    """Slip against h, one panel per entry of `panels` (dicts with scheme, extensions, hdx,
-    title) on one shared y axis, with the eq. (27) fits and eq. (32) for ASM."""
+    """Slip against h, one column per entry of `panels` (dicts with scheme, extensions, hdx,
+    title), two rows (the slip, and the slip over h) each on one shared y axis, with the eq. (27)
+    fits and eq. (32) for ASM."""
     plt = pyplot()
     width, height = plt.rcParams["figure.figsize"]
-    fig, axes = plt.subplots(1, len(panels), squeeze=False, figsize=(width * len(panels), height * 1.4), sharey=True)
-    for ax, panel in zip(axes[0], panels):
+    fig, axes = plt.subplots(2, len(panels), squeeze=False, figsize=(0.95 * width * len(panels), 1.9 * height),
+                             sharey="row")
+    for col, panel in enumerate(panels):
         sub = _need(ds, scheme=panel["scheme"], extension=list(panel["extensions"]),
                     hdx_requested=panel.get("hdx"), integrator=panel.get("integrator"))
-        _slip_axes(ax, sub, panel["extensions"], panel.get("title") or f"{panel['scheme']}, {_hdx_text(sub)}")
-    for ax in axes[0][1:]:
+        _slip_axes(axes[0][col], axes[1][col], sub, panel["extensions"],
+                   panel.get("title") or f"{panel['scheme']}, {_hdx_text(sub)}", "abcd"[col::len(panels)])
+    for ax in axes.flat:
         ax.tick_params(labelleft=True)
+    for top, bottom in zip(axes[0], axes[1]):  # each column's legend under it
+        bottom.legend(*top.get_legend_handles_labels(), loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                      fontsize=7)
     fig.suptitle(f"{title}\n{_physics(ds)}" if title else _physics(ds))
     return fig
 
@@ -336,7 +455,7 @@ def fig06(ds, scheme, extension, h, hdx=None, integrator=None):
     return lap_profiles(ds, scheme, extension, h, hdx, integrator, _title(6, scheme, extension, LAP_FIRST_LAST, h))
 
 
-def fig07(ds, scheme, extension, h, hdx=None, integrator=None, t_max_plot=0.08):
+def fig07(ds, scheme, extension, h, hdx=None, integrator=None, t_max_plot=None):
     return wall_series(ds, scheme, extension, h, hdx, integrator, "u_wall", t_max_plot,
                        title=_title(7, scheme, extension, "velocity at the wall"))
 
@@ -348,12 +467,12 @@ def fig08(ds, scheme, extension, h, hdx=None, integrator=None, t_max_plot=0.08, 
 
 def fig09(ds, scheme, extension, h, hdx=None, integrators=("euler", "steady")):
     return error_profiles(ds, scheme, extension, h, hdx, integrators,
-                          title=_title(9, scheme, extension, "error of the stop-rule and the stationary state"))
+                          title=_title(9, scheme, extension, "error at the stop rule and at the stationary state"))
 
 
 def fig10(ds, scheme, extensions, h=None, hdx=None, integrator=None):
     return slip_panels(ds, [dict(scheme=scheme, extensions=extensions, hdx=hdx, integrator=integrator)],
-                       title=f"Fig. 10: stationary slip against h, {scheme} scheme, {', '.join(extensions)}")
+                       title=f"Fig. 10: slip against h, {scheme} scheme, {', '.join(extensions)}")
 
 
 def fig11(ds, scheme, extension, h, hdx=None, integrator=None):
@@ -362,15 +481,15 @@ def fig11(ds, scheme, extension, h, hdx=None, integrator=None):
 
 def fig12(ds, scheme, extension, h, hdx=None, integrators=("euler", "steady")):
     return error_profiles(ds, scheme, extension, h, hdx, integrators,
-                          title=_title(12, scheme, extension, "error of the stop-rule and the stationary state"))
+                          title=_title(12, scheme, extension, "error at the stop rule and at the stationary state"))
 
 
-def fig13(ds, scheme, extension, h, hdx=None, integrator=None, t_max_plot=0.08):
+def fig13(ds, scheme, extension, h, hdx=None, integrator=None, t_max_plot=None):
     return wall_series(ds, scheme, extension, h, hdx, integrator, "u_wall", t_max_plot,
                        title=_title(13, scheme, extension, "velocity at the wall"))
 
 
-def fig14(ds, scheme, extension, h, hdx=None, integrator=None, t_max_plot=0.08, zoom=None):
+def fig14(ds, scheme, extension, h, hdx=None, integrator=None, t_max_plot=None, zoom=None):
     return wall_series(ds, scheme, extension, h, hdx, integrator, "lap_wall", t_max_plot, zoom,
                        title=_title(14, scheme, extension, r"$\mu\langle\Delta u\rangle$ at the wall"))
 
@@ -383,12 +502,15 @@ def fig15(ds, scheme, extension, h, hdx=None, integrator=None):
 
 def fig16(ds, scheme, extension, h, hdx=None, integrators=("euler", "steady")):
     return error_profiles(ds, scheme, extension, h, hdx, integrators,
-                          title=_title(16, scheme, extension, "error of the stop-rule and the stationary state"))
+                          title=_title(16, scheme, extension, "error at the stop rule and at the stationary state"))
 
 
 def fig17(ds, panels):
     drawn = list(dict.fromkeys(e for panel in panels for e in panel["extensions"]))
-    return slip_panels(ds, panels, title=f"Fig. 17: slip against h, {', '.join(drawn)}")
+    names = ", ".join(e for e in drawn if e in extensions.PAPER)
+    beyond = [e for e in drawn if e not in extensions.PAPER]
+    return slip_panels(ds, panels, title=f"Fig. 17: slip against h, {names}"
+                       + (f" and, beyond the paper, {', '.join(beyond)}" if beyond else ""))
 
 
 FIGURES = {f"fig{n:02d}": globals()[f"fig{n:02d}"] for n in range(6, 18)}
