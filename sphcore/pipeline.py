@@ -41,7 +41,7 @@ CASE_KEYS = ("expect", "measure", "label")
 FIELDS = {f.name for f in dataclasses.fields(RunParams)}
 #: a particle run of more than this many particles is a job of its own, with two threads
 HEAVY_MODELS, HEAVY_PARTICLES = ("particles", "wcsph"), 5000
-#: reports that are lists of independent cases (a table only): a disabled scheme takes its
+#: reports that are lists of independent cases: a disabled scheme takes its
 #: cases out; every other report compares its cases and is not made without one of its schemes
 CASE_LISTS = ("stability",)
 #: code whose edits rerun the runs, the figures and tables, the reports (the rest of sphcore/)
@@ -423,9 +423,8 @@ class Plan:
 
     @staticmethod
     def _report_outputs(name: str) -> dict:
-        """csv + md (the table) and pdf + png (the figure); a list of cases is a table only."""
-        kinds = ("csv", "md") if name in CASE_LISTS else ("csv", "md", "pdf", "png")
-        return {ext: f"results/reports/{name}.{ext}" for ext in kinds}
+        """csv + md (the table) and pdf + png (the figure)."""
+        return {ext: f"results/reports/{name}.{ext}" for ext in ("csv", "md", "pdf", "png")}
 
     # what Snakemake needs ------------------------------------------------------------------
     def argv(self, path: str) -> str:

@@ -1,5 +1,6 @@
 """The reports (sphcore.reports) on small real runs."""
 import numpy as np
+import pandas as pd
 import pytest
 
 import sphcore
@@ -37,8 +38,70 @@ def test_speed_vs_error_table_has_every_run_and_the_distance_to_steady(runs):
     euler = table[table.integrator == "euler"]
     assert (euler["dist_steady"] <= 2 * 0.1 / (0.9 * np.pi ** 2)).all()
     assert table["pareto"].sum() >= 1
-    converged = table[table.stop_reason == "converged"]
-    assert table.loc[converged["wall_time_s"].idxmin(), "pareto"] == 1  # the cheapest run is undominated
+    # every point names its state; the steady solve is the stationary state the others approach
+    assert set(steady.state) == {"stationary"} and set(euler.state) <= {"stop_rule", "first_step"}
+    for _, r in table.iterrows():
+        s = steady[(steady.extension == r.extension) & np.isclose(steady.h, r.h)].iloc[0]
+        assert r.err_stationary == pytest.approx(s.err_max, rel=1e-12)
+    np.testing.assert_allclose(table.total_time_s, table.wall_time_s + table.build_time_s)
+    # one front per state: the cheapest run of each state is on its front, no run after one step on any
+    for st, g in table.groupby("state"):
+        assert table.loc[g["total_time_s"].idxmin(), "pareto"] == (st != "first_step")
+    assert not table[table.state == "first_step"].pareto.any()
+
+
+def test_the_stationary_error_of_takr_is_the_kernel_floor(tmp_path):
+    """TAKR is exact on quadratics at the wall, so its stationary state is the truncated kernel's
+    interior profile u*/(2 K2): its error is |1/(2 K2) - 1| u* (to its small wall error), and a
+    start from u* stops after one step with an error far below (no answer: state first_step)."""
+    from sphcore import kernels
+    from sphcore.reports import convergence
+
+    m = kernels.moments(kernels.make())
+    gradp, mu = -3.0, 0.9
+    runs = []
+    for integ in ("steady", "euler"):
+        p = RunParams(scheme="eulerian", extension="TAKR", h=1 / 20, hdx=20, integrator=integ, gradp=gradp, mu=mu)
+        runs.append(io.read(io.write(sphcore.run(p), tmp_path / f"{integ}.nc")))
+    floor = abs(1 / (2 * m.K2) - 1) * -gradp / (8 * mu)
+    table = speed.speed_vs_error_table(runs).set_index("integrator")
+    assert table.loc["steady", "err_max"] == pytest.approx(floor, rel=0.02)
+    assert table.loc["euler", "state"] == "first_step" and table.loc["euler", "err_max"] < 0.01 * floor
+    walls = convergence.map_table(runs[:1]).iloc[0]
+    assert walls.floor == pytest.approx(floor, rel=1e-5) and walls.err_walls < 0.02 * floor  # max u* on the grid
+
+
+def test_asm_and_tak_share_their_stationary_state_beyond_the_kernel_reach(tmp_path):
+    """The two continue a line identically (ASM's ghost -u(d_b), TAK's -(d_b/d_a) u_a), so their
+    stationary states differ only within ~2h of the walls: beyond R h they agree to 1e-6 of u*.
+    Below h ~ 1/30 (the kernel floor 1.1e-3 u*_max above half of ASM's eq. (32) slip, whatever
+    gradP and mu) the error peaks at the centre, so their err_max agree too, though TAK's slip is
+    far smaller."""
+    from sphcore.reports import convergence
+
+    runs = [io.read(io.write(sphcore.run(RunParams(scheme="eulerian", extension=ext, h=1 / 40, hdx=8,
+                                                   integrator="steady", gradp=-2.5, mu=1.2)), tmp_path / f"{ext}.nc"))
+            for ext in ("ASM", "TAK")]
+    table = convergence.map_table(runs).set_index("extension")
+    u_max = 2.5 / (8 * 1.2)
+    assert table.loc["ASM", "interior_minus_asm"] == 0.0
+    assert table.loc["TAK", "interior_minus_asm"] < 1e-6 * u_max
+    assert table.loc["TAK", "err_max"] == pytest.approx(table.loc["ASM", "err_max"], rel=1e-6)
+    assert abs(table.loc["TAK", "slip"]) < 0.1 * table.loc["ASM", "slip"]
+
+
+def test_orders_are_not_fitted_through_a_change_of_sign():
+    from sphcore.reports import convergence
+
+    rows = [{"extension": "TAKR", "h": h, "hdx": hdx, "dx": h / hdx, "slip": s, "err_walls": 1e-3 * h ** 2}
+            for h in (0.1, 0.05) for hdx, s in ((2, 1e-6), (4, -5e-8), (8, 2e-8))]
+    orders = convergence.orders_table(pd.DataFrame(rows))
+    dx = orders[orders.path == "dx"]
+    assert dx.order_slip.isna().all() and (dx.slip_sign_changes == 1).all()
+    h = orders[orders.path == "h"]
+    assert h.order_err_walls.to_numpy() == pytest.approx(2.0)
+    summary = convergence.summary_table(orders).set_index("path")
+    assert summary.loc["dx", "slip_sign_changes"] == summary.loc["dx", "fits"] == 2
 
 
 def test_stability_row_measures_the_plug_wall_laplacian(tmp_path):
@@ -57,6 +120,13 @@ def test_a_diverged_run_is_reported_and_holds_no_nan(tmp_path):
     io.write(sphcore.run(p), tmp_path / "tak.nc")
     row = stability.stability_row({"name": "tak", "expect": "diverged"}, io.read(tmp_path / "tak.nc"))
     assert row["outcome"] == "diverged" and row["ok"] == 1 and row["any_nan"] == 0
+    assert row["max_abs_u"] / row["u_star_max"] > 1e3
+    wrong = stability.stability_row({"name": "tak, expected to converge", "expect": "converged"},
+                                    io.read(tmp_path / "tak.nc"))
+    fig = stability.plot_stability(pd.DataFrame([row, wrong]))
+    assert "1 of 2 as expected" in fig._suptitle.get_text()
+    red = [ln for ln in fig.axes[0].get_lines() if ln.get_color() == "#c0392b"]
+    assert len(red) == 1  # the case that did not come out as expected
 
 
 def test_startup_error_against_the_morris_series_is_small_and_shrinks_with_h(tmp_path):
@@ -78,6 +148,18 @@ def test_startup_errors_are_nan_for_snapshots_never_reached(tmp_path):
     io.write(sphcore.run(p), tmp_path / "s.nc")
     row = scenes.startup_errors(io.read(tmp_path / "s.nc"))
     assert row["stop_reason"] == "first_step_only" and np.isnan(row["err_t0.05"])
+
+
+def test_couette_eulerian_u0m_wall_value_is_the_kernel_integral_at_its_first_layer(tmp_path):
+    """The eulerian column measures its wall Laplacian at its first layer, dx/2 from the wall,
+    where U0M's value for a line is (2 U_top/h) int_{t > d/h} f1(t) (t - d/h) dt, below the
+    wall's 2 U_top M1/h of eq. (10); the discrete sum probed at the wall itself gives eq. (10)."""
+    p = RunParams(scheme="eulerian", extension="U0M", h=1 / 25, hdx=12, scene="couette", u_top=1.7, mu=0.6)
+    row = scenes.couette_row(io.read(io.write(sphcore.run(p), tmp_path / "c.nc")))
+    assert row["d_wall"] == pytest.approx(0.5 / 300)
+    assert row["lap_top_t0"] == pytest.approx(row["theory_at_d"], rel=2e-3)
+    assert row["probe_at_wall"] == pytest.approx(row["theory_p1"], rel=2e-3)
+    assert row["lap_top_t0"] / row["theory_p1"] < 0.97  # the first layer sits dx/2 inside
 
 
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK"])
@@ -113,6 +195,7 @@ def test_tak_residual_slip_is_a_dx_effect(tmp_path):
     g = t[t.scheme == "eulerian"].set_index(["h", "hdx"])["slip_over_dx2"] / (-gradp / mu)
     assert 0.25 < g[(1 / 20, 2.0)] < g[(1 / 20, 10.0)] < g[(1 / 20, 20.0)] < 1.0
     assert e[(1 / 20, 2.0)] / e[(1 / 20, 20.0)] > 30
+    np.testing.assert_allclose(t["g"], t["slip"] * mu / (-gradp * t["dx"] ** 2), rtol=1e-14)
     lag = float(t[t.scheme == "lagrangian"]["slip"].iloc[0])
     assert lag == pytest.approx(e[(1 / 20, 2.0)], rel=5e-3)
     plots.save(tak.plot_tak_question(t), tmp_path / "fig.pdf", tmp_path / "fig.png")

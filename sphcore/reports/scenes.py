@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from .. import io, kernels, plots, scenes, theory, writing
+from .. import io, kernels, plots, scenes, selection, theory, writing
+from ..schemes import probes
 from . import key
 
 
@@ -17,11 +18,12 @@ def _scene(ds):
 def startup_errors(ds, times=(0.05, 0.1, 0.2)) -> dict:
     """Max error against the Morris start-up series at the snapshot taken for each of
     `times` (the first step at or after it; NaN if the run stopped before), and at
-    stop against u*; all divided by max u*."""
+    the run's final state (``err_final``, its ``state``: the stop rule of eq. 18) against
+    u*; all divided by max u*."""
     scene = _scene(ds)
     x2 = ds["x2"].values
     scale = float(np.max(np.abs(ds["u_exact"].values)))
-    row = {**key(ds), "stop_reason": ds.attrs["stop_reason"]}
+    row = {**key(ds), "stop_reason": ds.attrs["stop_reason"], "state": selection.state(ds)}
     for t_req in times:
         taken = np.nonzero((ds["t"].values >= t_req * (1 - 1e-9))
                            & (ds["t"].values <= t_req + float(ds["dt"]) * (1 + 1e-9)))[0]
@@ -32,103 +34,177 @@ def startup_errors(ds, times=(0.05, 0.1, 0.2)) -> dict:
             t = err = math.nan
         row[f"err_t{t_req:g}"] = err
         row[f"t{t_req:g}_used"] = t
-    row["err_steady"] = float(ds["err_max"]) / scale
+    row["err_final"] = float(ds["err_max"]) / scale
     return row
 
 
+def _first_layer_p1(p) -> float:
+    """<Lap u> of the continuous operator (the kernel's integral) for the Couette line at the
+    eulerian column's first layer, dx/2 from the moving wall, where that column measures its wall
+    value. The near-wall probe takes the extensions without mirror or Shepard points; ASM keeps
+    a line exactly (0); ADAMI has no value here (NaN)."""
+    if p.extension == "ASM":
+        return 0.0
+    if p.extension == "ADAMI":
+        return math.nan
+    line = p.replace(scheme="continuous", hdx=max(p.hdx, 20.0))
+    x_nodes = np.arange(line.n_cells + 1) * line.dx
+    # seen from the bottom wall (U_B = 0) the line rises as U_top x; the top wall sees it fall
+    return -float(probes.continuous_near_wall_laplacian(line, p.u_top * x_nodes, [0.5 * p.dx])[0]) / p.mu
+
+
 def couette_row(ds) -> dict:
-    """Couette (U_top != 0): the t = 0 wall Laplacian at the moving wall against the
-    p = 1 cases of eq. (10)-(12) times the profile's slope (continuous: the wall node;
-    eulerian: the first layer, reported as is), and the stationary slips."""
+    """Couette (U_top != 0): the t = 0 wall Laplacian at the moving wall, where the run measures
+    it (``d_wall``: the wall node of the continuous scheme, the first layer of the eulerian
+    column, dx/2 from the wall), against the p = 1 case of eq. (10)-(12) at the wall times the
+    profile's slope (``theory_p1``) and against the kernel's integral at the run's d_wall
+    (``theory_at_d``); for the eulerian column also its discrete sum probed at the wall itself
+    (``probe_at_wall``, `probes.eulerian_wall_probe`); the stationary slips."""
     m = kernels.moments(kernels.make(ds.attrs["kernel"], int(ds.attrs["kernel_dim"]), float(ds.attrs["support"])))
-    h, ext, u_top = float(ds.attrs["h"]), ds.attrs["extension"], float(ds.attrs["u_top"])
+    p = io.run_params(ds.attrs)
     try:  # seen from the top wall the profile is U_top - U_top d: slope -U_top in d
-        expected = -u_top * theory.boundary_laplacian(ext, 1, h, m)
+        expected = -p.u_top * theory.boundary_laplacian(p.extension, 1, p.h, m)
     except ValueError:
         expected = math.nan
-    return {**key(ds), "lap_top_t0": float(ds["lap_wall_top"].values[0]) / float(ds.attrs["mu"]),
-            "theory_p1": expected, "two_M1_over_h": 2 * m.M1 / h, "slip_top": float(ds["slip_top"]),
-            "slip_bottom": float(ds["slip_bottom"]), "stop_reason": ds.attrs["stop_reason"]}
+    eulerian = p.scheme == "eulerian"
+    probe = (-p.u_top * probes.eulerian_wall_probe(p.extension, 1, p.h, p.hdx, p.kernel, p.kernel_dim, p.support)
+             if eulerian else math.nan)
+    return {**key(ds), "d_wall": 0.5 * p.dx if eulerian else 0.0,
+            "lap_top_t0": float(ds["lap_wall_top"].values[0]) / p.mu, "theory_p1": expected,
+            "theory_at_d": _first_layer_p1(p) if eulerian else expected, "probe_at_wall": probe,
+            "two_M1_over_h": 2 * m.M1 / p.h,
+            "slip_top": float(ds["slip_top"]), "slip_bottom": float(ds["slip_bottom"]),
+            "state": selection.state(ds), "stop_reason": ds.attrs["stop_reason"]}
 
 
-def plot_startup(datasets, table: pd.DataFrame, show=("eulerian", "ASM")):
-    """(a) start-up profiles of one run against the series at its snapshots;
-    (b) error at t = 0.1 against h for every scheme x extension."""
+def plot_startup(datasets, table: pd.DataFrame, show=("eulerian", "ASM"), markers=24):
+    """(a) start-up profiles of one run (SPH: every few particles, `markers` per profile) against
+    the series (lines) at its snapshots; (b) error at t = 0.1 s against h for every scheme x
+    extension (colour and marker: extension, line: scheme)."""
     plt = plots.pyplot()
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 5.4), layout="constrained")
     pick = [ds for ds in datasets if (ds.attrs["scheme"], ds.attrs["extension"]) == show]
     if pick:
         ds = min(pick, key=lambda d: float(d.attrs["h"]))
         scene = _scene(ds)
         x2 = ds["x2"].values
+        every = max(1, len(x2) // markers)
         fine = np.linspace(0, 1, 201)
-        for i, t in enumerate(ds["t"].values):
-            line, = a.plot(x2, ds["u"].values[i], "o", ms=2)
-            a.plot(fine, scene.u_transient(fine, t), "-", color=line.get_color(), lw=1, label=f"t = {t:.3g} s")
-        a.set_title(f"{show[0]} {show[1]}, h = 1/{round(1 / float(ds.attrs['h']))}: dots SPH, lines series")
+        times = ds["t"].values
+        styles = plots.h_styles(-np.arange(len(times)))  # one (colour, line) per snapshot
+        for i, t in enumerate(times):
+            st = plots.h_style(styles, -float(i))
+            a.plot(fine, scene.u_transient(fine, t), color=st["color"], ls=st["ls"], lw=1.3, zorder=2,
+                   label=f"t = {t:.3g} s")
+            a.plot(x2[::every], ds["u"].values[i][::every], "o", ms=3.5, mfc="white", color=st["color"], zorder=3)
+        a.plot([], [], "o", ms=3.5, mfc="white", color="k", label=f"SPH, every {every}th particle")
+        plots.panel_title(a, "a", f"{show[0]} {show[1]}, h = {selection.fraction_label(float(ds.attrs['h']))}: "
+                                  "SPH (circles) against the series (lines)")
+        a.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=7)
     a.set_xlabel("$x_2$ (m)")
     a.set_ylabel("u (m/s)")
-    a.legend(fontsize=7)
     for (scheme, ext), g in table.groupby(["scheme", "extension"]):
         g = g.sort_values("h")
-        b.loglog(g["h"], g["err_t0.1"], SCHEME_STYLES.get(scheme, "-"), marker=plots.EXT_MARKERS.get(ext, "o"), ms=4,
-                 color=plots.EXT_COLORS.get(ext, "k"), label=f"{scheme} {ext}")
+        look = plots.ext_style(ext)
+        b.loglog(g["h"], g["err_t0.1"], ls=plots.SCHEME_LINES.get(scheme, "-"), marker=look["marker"], ms=5,
+                 color=look["color"], mfc=look["mfc"], mec=look["mec"], label=f"{scheme} {ext}")
     plots.fraction_ticks(b, table["h"])
     b.set_xlabel("h (m)")
     b.set_ylabel(r"$\max|u-u_{series}|/\max u^*$ at t = 0.1 s")
-    b.set_title("Start-up error against the Morris series\n(colour: extension; line: scheme)", fontsize=9)
-    b.legend(fontsize=6, ncol=2, loc="upper left")
+    plots.panel_title(b, "b", "error against the Morris series (colour, marker: extension; line: scheme)")
+    b.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=7)
     b.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
     return fig
 
 
-SCHEME_STYLES = {"continuous": ":", "eulerian": "-", "lagrangian": "--"}
-
-
 def plot_couette(datasets, table: pd.DataFrame):
-    """(a) mu*<Lap u> at t = 0 near the moving wall per extension (continuous, finest h),
-    with U0M's predicted wall value -mu U_top 2 M1/h; (b) stationary top-wall slip against h."""
+    """(a) mu*<Lap u> at t = 0 near the moving wall per extension at the finest h: the continuous
+    scheme (lines) and the eulerian column (hollow markers at its layers), with U0M's eq. (10)
+    wall value -mu U_top 2 M1/h and the kernel's integral at the eulerian first layer; (b) the
+    stationary slip at the moving wall against h (dotted, filled: continuous; solid, hollow:
+    eulerian), exact zeros on the bottom edge. One legend for both, below."""
     plt = plots.pyplot()
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5))
-    cont = [ds for ds in datasets if ds.attrs["scheme"] == "continuous"]
-    if cont:
-        h_min = min(float(ds.attrs["h"]) for ds in cont)
-        for ds in cont:
-            if float(ds.attrs["h"]) == h_min:
-                a.plot(ds["x2"].values, ds["lap"].values[0], lw=1.2, label=ds.attrs["extension"])
-        u0m = table[(table.scheme == "continuous") & (table.extension == "U0M") & (table.h == h_min)]
-        if not u0m.empty:
-            mu = float(cont[0].attrs["mu"])
-            a.axhline(mu * u0m["theory_p1"].iloc[0], color="k", ls=":", label=r"$-\mu U_{top}\,2M_1/h$ (eq. 10, p=1)")
-        a.set_xlim(1 - 6 * h_min, 1)
-        a.set_title(f"Couette, t = 0, continuous, h = 1/{round(1 / h_min)}")
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 5.4), layout="constrained")
+    h_min = min(float(ds.attrs["h"]) for ds in datasets)
+    mu = float(datasets[0].attrs["mu"])
+    for ds in datasets:
+        if float(ds.attrs["h"]) != h_min:
+            continue
+        look = plots.ext_style(ds.attrs["extension"])
+        x, lap = ds["x2"].values, ds["lap"].values[0]
+        near = x > 1 - 6 * h_min
+        if ds.attrs["scheme"] == "continuous":
+            a.plot(x[near], lap[near], color=look["color"], ls=look["ls"], lw=1.4)
+        else:
+            a.plot(x[near][::3], lap[near][::3], ls="none", marker=look["marker"], ms=4.5, color=look["color"],
+                   mfc="white", mec=look["color"])
+    u0m = table[(table.extension == "U0M") & (np.isclose(table.h, h_min))].set_index("scheme")
+    extra = []
+    if "continuous" in u0m.index:
+        a.axhline(mu * u0m.loc["continuous", "theory_p1"], color="0.4", ls=":", lw=1.2)
+        extra.append((plt.Line2D([], [], color="0.4", ls=":", lw=1.2),
+                      r"$-\mu U_{top}\,2M_1/h$: eq. (10), p = 1, at the wall"))
+    if "eulerian" in u0m.index:
+        e = u0m.loc["eulerian"]
+        a.plot([1 - e["d_wall"]], [mu * e["theory_at_d"]], marker="*", ms=12, color="0.4", ls="none", zorder=6)
+        extra.append((plt.Line2D([], [], marker="*", ms=12, color="0.4", ls="none"),
+                      f"U0M, the kernel's integral at dx/2 (the eulerian first layer): {mu * e['theory_at_d']:.4g}"))
+    a.set_xlim(1 - 6 * h_min, 1)
+    plots.panel_title(a, "a", f"t = 0, h = {selection.fraction_label(h_min)}: at the moving wall")
     a.set_xlabel("$x_2$ (m)")
     a.set_ylabel(r"$\mu\langle\Delta u\rangle$ (Pa/m)")
-    a.legend(fontsize=7)
+    nonzero = np.abs(table["slip_top"].to_numpy(float))
+    bottom = 0.2 * nonzero[nonzero > 0].min() if (nonzero > 0).any() else 1e-17
     for (scheme, ext), g in table.groupby(["scheme", "extension"]):
         g = g.sort_values("h")
-        b.loglog(g["h"], np.abs(g["slip_top"]) + 1e-16, "o-", ms=3, label=f"{scheme} {ext}")
+        look = plots.ext_style(ext)
+        v = np.abs(g["slip_top"].to_numpy(float))
+        continuous = scheme == "continuous"  # a filled dot inside the eulerian ring where the two agree
+        style = dict(color=look["color"], marker=look["marker"], mec=look["color"], ms=3.5 if continuous else 7.5,
+                     mfc=look["color"] if continuous else "white", zorder=5 if continuous else 3)
+        b.loglog(g["h"][v > 0], v[v > 0], ls=plots.SCHEME_LINES[scheme], **style)
+        if (v == 0).any():  # (an empty line off the clip would still count in the layout)
+            b.plot(g["h"][v == 0], np.full((v == 0).sum(), bottom), ls="none", clip_on=False, **style)
+    b.set_ylim(bottom=bottom)
+    plots.fraction_ticks(b, table["h"])
     b.set_xlabel("h (m)")
     b.set_ylabel(r"|slip at the moving wall| (m/s)")
-    b.set_title("Couette: stationary slip at the moving wall\n(ASM, TAK, TAKR keep the line exactly: rounding level)", fontsize=9)
-    b.legend(fontsize=7)
+    plots.panel_title(b, "b", "stationary slip at the moving wall")
     b.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
+    exts = [e for e in plots.EXT_COLORS if e in set(table["extension"])]
+    handles = [plt.Line2D([], [], color=plots.EXT_COLORS[e], ls=plots.ext_style(e)["ls"], marker=plots.EXT_MARKERS[e],
+                          mfc="white", label=plots.ext_label(e)) for e in exts]
+    handles += [plt.Line2D([], [], color="k", ls=plots.SCHEME_LINES["continuous"], marker="o", label="continuous: "
+                           "line (a), dotted, small filled (b)"),
+                plt.Line2D([], [], color="k", ls=plots.SCHEME_LINES["eulerian"], marker="o", mfc="white",
+                           label="eulerian: hollow markers (a: every 3rd layer; b: large)"),
+                plt.Line2D([], [], color="k", ls="none", marker="o", mfc="white", label="(b) on the bottom edge: "
+                           "exactly 0")]
+    handles += [h for h, _ in extra]
+    labels = [h.get_label() for h in handles[:len(handles) - len(extra)]] + [lb for _, lb in extra]
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=7)
+    fig.suptitle(f"Couette flow, top wall at U_top = {float(datasets[0].attrs['u_top']):g} m/s", fontsize=10)
     return fig
 
 
 def make_startup(paths, outputs, options) -> None:
     datasets = [io.read(p) for p in paths]
     table = pd.DataFrame([startup_errors(ds) for ds in datasets])
-    writing.write_table(table, outputs["csv"], outputs["md"], "Start-up against the Morris series (errors / max u*)")
+    writing.write_table(table, outputs["csv"], outputs["md"], "Start-up against the Morris series (errors / max u*)",
+                        note="err_t*: against the series at the snapshot t*_used; err_final: against u* at the run's "
+                             "final state (state: where the stop rule of eq. 18 ended it).")
     plots.save(plot_startup(datasets, table), outputs["pdf"], outputs["png"])
 
 
 def make_couette(paths, outputs, options) -> None:
     datasets = [io.read(p) for p in paths]
     table = pd.DataFrame([couette_row(ds) for ds in datasets])
-    writing.write_table(table, outputs["csv"], outputs["md"], "Couette: wall Laplacian at the moving wall and slips")
+    writing.write_table(table, outputs["csv"], outputs["md"], "Couette: wall Laplacian at the moving wall and slips",
+                        note="lap_top_t0 = <Lap u> at t = 0 where the run measures its wall value, d_wall from the "
+                             "moving wall (the continuous wall node; the eulerian first layer, dx/2); theory_p1: "
+                             "eq. (10)-(12), p = 1, at the wall, times the slope -U_top; theory_at_d: the kernel's "
+                             "integral for the same line at d_wall; probe_at_wall: the eulerian discrete sum "
+                             "evaluated at the wall itself.")
     plots.save(plot_couette(datasets, table), outputs["pdf"], outputs["png"])

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .. import io, kernels, plots, theory, writing
+from .. import io, kernels, plots, selection, theory, writing
 from ..schemes import probes
 
 DISTANCES = np.geomspace(1e-4, 1.0, 17)  # d_a / h
@@ -47,27 +47,40 @@ def singular_table(datasets) -> pd.DataFrame:
 
 
 def plot_singular(table: pd.DataFrame):
+    """mu <Lap u> between the nodes against d_a/h (log), at step 0 and after step 1, with the
+    eq. (12) value and the 1/d_a law of eq. (13). The values are negative: TAK's span decades
+    and are drawn as -mu <Lap u> on a log axis, TAKR's stay within a few per cent of the eq. (12)
+    value and are drawn as they are, on a linear axis."""
     plt = plots.pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.6))
-    for ax, ext in zip(axes, ("TAK", "TAKR")):
+    fig, axes = plt.subplots(1, 2, figsize=(11.5, 5.0), layout="constrained")
+    for n, (ax, ext) in enumerate(zip(axes, ("TAK", "TAKR"))):
         g = table[table.extension == ext]
-        for step, color in ((0, "C0"), (1, "C3")):
+        first = g[g.step == 1]
+        law = first["regular_eq12"] + first["slip_law"]
+        spans_decades = ext == "TAK" and (g["lap"] < 0).all() and (law < 0).all()
+        sign = -1.0 if spans_decades else 1.0
+        for step, color, ls, marker in ((0, "#0b3d91", "-", "o"), (1, "#c0392b", "--", "s")):
             s = g[g.step == step]
             v = float(s["wall_velocity"].iloc[0])
-            ax.loglog(s["d_over_h"], np.abs(s["lap"]), "o-", ms=3, color=color,
-                      label=f"step {step}: wall velocity {v:.3g} m/s")
-        first = g[g.step == 1]
-        ax.loglog(first["d_over_h"], np.abs(first["regular_eq12"] + first["slip_law"]), "k--", lw=0.9,
-                  label=r"eq. (12) value + $2\mu M_1 v_1/(h\,d_a)$")
-        ax.axhline(abs(float(g["regular_eq12"].iloc[0])), color="0.5", ls=":", lw=0.9, label="eq. (12) value")
+            ax.plot(s["d_over_h"], sign * s["lap"], ls=ls, marker=marker, ms=3.5, color=color,
+                    label=f"step {step}: wall velocity {v:.3g} m/s")
+        ax.plot(first["d_over_h"], sign * law, color="k", ls=":", lw=1.3,
+                label=r"eq. (12) value + the slip's $-2\mu M_1 v_1/(h\,d_a)$ (eq. 13)")
+        ax.axhline(sign * float(g["regular_eq12"].iloc[0]), color="0.55", ls="-.", lw=0.9, label="eq. (12) value")
+        ax.set_xscale("log")
+        if spans_decades:
+            ax.set_yscale("log")
+            ax.set_ylabel(r"$-\mu\langle\Delta u\rangle$ next to the wall (Pa/m; the values are negative)")
+        else:
+            ax.set_ylabel(r"$\mu\langle\Delta u\rangle$ next to the wall (Pa/m)")
         ax.set_xlabel("distance to the wall d_a / h")
-        ax.set_ylabel(r"$|\mu\langle\Delta u\rangle|$ next to the wall (Pa/m)")
         v1 = abs(float(first["wall_velocity"].iloc[0]))
-        ax.set_title("TAK: after one step the wall value diverges (eq. 13)" if ext == "TAK" else
-                     f"TAKR: the same 1/d_a law, its first-step slip {v1:.2g} m/s is tiny", fontsize=9)
-        ax.legend(fontsize=7, loc="upper right")
+        plots.panel_title(ax, "ab"[n], "TAK: after one step the value diverges as 1/d_a (eq. 13)" if ext == "TAK"
+                          else f"TAKR: the same 1/d_a law; its first-step slip {v1:.2g} m/s is tiny")
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), fontsize=7)
     h = float(table["h"].iloc[0])
-    fig.suptitle(f"Continuous scheme, h = 1/{round(1 / h)}: mu <Lap u> between the nodes as d_a -> 0", fontsize=10)
+    fig.suptitle(f"Continuous scheme, h = {selection.fraction_label(h)}: mu <Lap u> between the nodes as d_a -> 0",
+                 fontsize=10)
     return fig
 
 

@@ -1,4 +1,13 @@
-"""Speed against error: the solve's wall time against the stationary error of every grid run.
+"""Speed against error: the time to an answer against the error of that answer, for every grid run.
+
+Each run is measured at its final state, and the state is named
+(:func:`sphcore.selection.state`): the stationary state of the steady solve,
+the paper's stop rule (eq. 18), t_max (off the lattice) or the first step. The
+stop rule ends a run while its slowest mode still holds about tol/(mu pi^2), so
+its error is not the stationary error, and can even lie below it where that
+mode cancels part of the kernel floor; the two are never put on one front.
+The Pareto front is computed per scheme and per state, with the time to the
+answer, build plus solve, as the cost.
 
 Off the lattice (jittered particles) a configuration is run with several seeds;
 its row gives the mean over the seeds of the costs and the errors, with the
@@ -19,42 +28,55 @@ CONFIG = KEY + ("model", "jitter")
 
 
 def speed_vs_error_table(datasets) -> pd.DataFrame:
-    """One row per configuration (scheme, extension, h, hdx, integrator, model, jitter): the
-    solve's wall time, the build time (operator assembly, lattices), the peak memory of the
-    process that ran it, the stationary error max|u - u*| and the slip error |slip| (off the
-    lattice: the slip's time mean), as means over the seeds with their standard deviations.
+    """One row per configuration (scheme, extension, h, hdx, integrator, model, jitter): the state
+    of its final measurement, the solve's wall time, the build time (operator assembly, lattices)
+    and their sum, the peak memory of the process that ran it, the error max|u - u*| at the final
+    state and the slip error |slip| (off the lattice: the slip's time mean), as means over the
+    seeds with their standard deviations.
 
-    dist_steady is max|u - u_steady| against the steady-integrator run with the same
-    (scheme, extension, h, hdx) when there is one (NaN otherwise, e.g. 2D).
+    err_stationary is the err_max of the steady-integrator run with the same (scheme, extension,
+    h, hdx), the stationary error the run approaches, and dist_steady is max|u - u_steady| against
+    it (NaN without a steady run, e.g. 2D). ``pareto`` is 1 on the front of its scheme and state
+    (:func:`pareto_front` of total_time_s and err_max); runs after one step are on none.
     """
     rows = []
     for ds in datasets:
         slip = float(ds["slip_mean"]) if "slip_mean" in ds else float(ds["slip"])
         rows.append({**key(ds), "hdx_requested": float(ds.attrs["hdx_requested"]), "model": ds.attrs["model"],
-                     "jitter": float(ds.attrs["jitter"]),
-                     "stop_reason": ds.attrs["stop_reason"], "steps": int(ds["steps"]),
+                     "jitter": float(ds.attrs["jitter"]), "stop_reason": ds.attrs["stop_reason"],
+                     "state": selection.state(ds), "steps": int(ds["steps"]),
                      "wall_time_s": float(ds["wall_time_s"]), "build_time_s": float(ds["build_time_s"]),
                      "peak_memory_mb": float(ds["peak_memory_mb"]), "err_max": float(ds["err_max"]),
                      "slip_err": abs(slip), "u_final": ds["u"].values[-1]})
     runs = pd.DataFrame(rows)
-    steady = {tuple(r[k] for k in KEY[:4]): r["u_final"] for _, r in runs.iterrows() if r["integrator"] == "steady"}
-    runs["dist_steady"] = [float(np.max(np.abs(r["u_final"] - steady[k]))) if (k := tuple(r[c] for c in KEY[:4]))
-                           in steady and len(steady[k]) == len(r["u_final"]) else math.nan
-                           for _, r in runs.iterrows()]
+    steady = {tuple(r[k] for k in KEY[:4]): r for _, r in runs.iterrows() if r["integrator"] == "steady"}
+
+    def against_steady(r):
+        s = steady.get(tuple(r[c] for c in KEY[:4]))
+        if s is None or len(s["u_final"]) != len(r["u_final"]):
+            return math.nan, math.nan
+        return float(s["err_max"]), float(np.max(np.abs(r["u_final"] - s["u_final"])))
+
+    runs[["err_stationary", "dist_steady"]] = [against_steady(r) for _, r in runs.iterrows()]
     grouped = runs.drop(columns="u_final").groupby(list(CONFIG), sort=False)
     table = grouped.agg(hdx_requested=("hdx_requested", "first"), stop_reason=("stop_reason", "first"),
-                        seeds=("steps", "size"), steps=("steps", "mean"),
+                        state=("state", "first"), seeds=("steps", "size"), steps=("steps", "mean"),
                         wall_time_s=("wall_time_s", "mean"), build_time_s=("build_time_s", "mean"),
                         peak_memory_mb=("peak_memory_mb", "max"), err_max=("err_max", "mean"),
                         err_max_std=("err_max", "std"), slip_err=("slip_err", "mean"),
-                        slip_err_std=("slip_err", "std"), dist_steady=("dist_steady", "mean")).reset_index()
+                        slip_err_std=("slip_err", "std"), err_stationary=("err_stationary", "mean"),
+                        dist_steady=("dist_steady", "mean")).reset_index()
     table[["err_max_std", "slip_err_std"]] = table[["err_max_std", "slip_err_std"]].fillna(0.0)
     table["steps"] = table["steps"].round().astype(int)
-    stationary = (table["stop_reason"] == "converged").to_numpy()  # first_step_only is no stationary answer
-    front = pareto_front(table["wall_time_s"].to_numpy()[stationary], table["err_max"].to_numpy()[stationary])
+    table["total_time_s"] = table["wall_time_s"] + table["build_time_s"]
     table["pareto"] = 0
-    table.loc[np.nonzero(stationary)[0][front], "pareto"] = 1
-    return table.sort_values(list(CONFIG)).reset_index(drop=True)
+    for _, group in table[table["state"].isin(selection.ANSWERS)].groupby(["scheme", "state"]):
+        front = pareto_front(group["total_time_s"].to_numpy(), group["err_max"].to_numpy())
+        table.loc[group.index[front], "pareto"] = 1
+    columns = list(CONFIG) + ["hdx_requested", "stop_reason", "state", "seeds", "steps", "wall_time_s",
+                              "build_time_s", "total_time_s", "peak_memory_mb", "err_max", "err_max_std",
+                              "err_stationary", "dist_steady", "slip_err", "slip_err_std", "pareto"]
+    return table[columns].sort_values(list(CONFIG)).reset_index(drop=True)
 
 
 def pareto_front(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
@@ -68,50 +90,71 @@ def pareto_front(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
 
 
 MARKERS = {"euler": "o", "implicit": "s", "steady": "^", "leapfrog": "D"}
-HDX_STYLES = ["-", "--", ":", "-."]
+HDX_STYLES = ["-", "--", "-.", ":"]
+#: how each state is drawn: marker fill and the line of its front
+STATE_LOOK = {"stationary": dict(fill=True, front="-"), "stop_rule": dict(fill=False, front="--"),
+              "t_max": dict(fill=False, front=":")}
 
 
 def plot_speed_vs_error(table: pd.DataFrame):
-    """Work-precision diagram: wall time against max|u - u*|, log-log, one panel per scheme; colour
-    = extension, marker = integrator, line style = h/dx (points along h), jittered runs with their
-    spread over seeds; the Pareto front of the converged lattice runs on top of every panel; the
-    legends below the panels."""
+    """Work-precision diagram: build + solve time against max|u - u*| at each run's final state,
+    log-log, one panel per scheme; colour = extension, marker = integrator, filled = stationary
+    state, hollow = the stop rule (or t_max), lines join the h of one configuration; the Pareto
+    front of each state of the panel's scheme (solid: stationary, dashed: stop rule, dotted:
+    t_max); off the lattice the mean over seeds with bars of its spread. Runs after one step (no
+    answer to the stationary problem) are left out."""
     plt = plots.pyplot()
-    shown = table[(table["stop_reason"] == "converged") | (table["jitter"] > 0)]  # continuous TAK: one step
+    shown = table[table["state"].isin(selection.ANSWERS)]
     schemes = [s for s in ("continuous", "eulerian", "lagrangian") if s in set(shown["scheme"])]
-    fig, axes = plt.subplots(1, len(schemes), figsize=(5.0 * len(schemes), 5.6), sharex=True, sharey=True,
+    fig, axes = plt.subplots(1, len(schemes), figsize=(5.0 * len(schemes), 5.8), sharex=True, sharey=True,
                              squeeze=False, layout="constrained")
-    front = table[table["pareto"] == 1].sort_values("err_max")
-    for ax, scheme in zip(axes[0], schemes):
+    for n, (ax, scheme) in enumerate(zip(axes[0], schemes)):
         part = shown[shown.scheme == scheme]
         hdxs = sorted(part["hdx_requested"].unique())
-        for (ext, integ, hdx, jitter), g in part.groupby(["extension", "integrator", "hdx_requested", "jitter"]):
+        for (ext, integ, hdx, jitter, st), g in part.groupby(["extension", "integrator", "hdx_requested", "jitter",
+                                                              "state"]):
             g = g.sort_values("h")
-            style = HDX_STYLES[hdxs.index(hdx) % len(HDX_STYLES)] if not jitter else (0, (1, 1))
-            ax.errorbar(g["err_max"], g["wall_time_s"], xerr=g["err_max_std"], marker=MARKERS.get(integ, "x"),
-                        ms=4, lw=0.9, ls=style, color=plots.EXT_COLORS.get(ext, "k"), alpha=0.85,
-                        mfc="none" if jitter else None, capsize=1.5)
-        ax.loglog(front["err_max"], front["wall_time_s"], "k-", lw=2.2, alpha=0.45, zorder=10)
-        ax.set_title(f"{scheme}: " + ", ".join(f"{HDX_STYLES[i % 4]} h/dx = {selection.fraction_label(x)}"
-                                               for i, x in enumerate(hdxs)), fontsize=9)
-        ax.set_xlabel(r"stationary error $\max|u-u^*|$ (m/s)")
+            look = plots.ext_style(ext)
+            ax.errorbar(g["err_max"], g["total_time_s"], xerr=g["err_max_std"], marker=MARKERS.get(integ, "x"),
+                        ms=4.5, lw=0.8, ls=HDX_STYLES[hdxs.index(hdx) % 4], color=look["color"], alpha=0.9,
+                        mfc=look["color"] if STATE_LOOK[st]["fill"] else "white",
+                        mec="k" if look["mec"] == "k" else look["color"], capsize=1.5)
+        for st, g in part[part["pareto"] == 1].groupby("state"):
+            g = g.sort_values("err_max")
+            ax.loglog(g["err_max"], g["total_time_s"], color="0.3", lw=2.4, alpha=0.5, ls=STATE_LOOK[st]["front"],
+                      zorder=10, drawstyle="steps-post")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        plots.panel_title(ax, "abc"[n], f"{scheme}: " + ", ".join(
+            f"h/dx = {selection.fraction_label(x)} {HDX_STYLES[i % 4]}"
+            for i, x in enumerate(hdxs)))
+        ax.set_xlabel(r"$\max|u-u^*|$ at the run's final state (m/s)")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].set_ylabel("wall time of the solve (s)")
-    handles = [plt.Line2D([], [], color=c, lw=2, label=e) for e, c in plots.EXT_COLORS.items()
-               if e in set(shown["extension"])]
+    axes[0][0].set_ylabel("time to the answer: build + solve (s)")
+    handles = [plt.Line2D([], [], color=plots.EXT_COLORS[e], lw=2.5, label=plots.ext_label(e))
+               for e in plots.EXT_COLORS if e in set(shown["extension"])]
     handles += [plt.Line2D([], [], color="k", marker=m, ls="none", label=i) for i, m in MARKERS.items()
                 if i in set(shown["integrator"])]
-    handles.append(plt.Line2D([], [], color="k", lw=2.2, alpha=0.45, label="Pareto front (converged runs)"))
+    handles += [plt.Line2D([], [], color="k", marker="o", ls="none", label="filled: stationary state (steady)"),
+                plt.Line2D([], [], color="k", marker="o", mfc="white", ls="none",
+                           label="hollow: stop rule, eq. (18) (off the lattice: t_max)")]
+    handles += [plt.Line2D([], [], color="0.3", lw=2.4, alpha=0.5, ls=STATE_LOOK[st]["front"],
+                           label=f"Pareto front, {plots.STATE_TEXT[st]}") for st in STATE_LOOK
+                if (shown["state"] == st).any()]
     if (shown["jitter"] > 0).any():
-        handles.append(plt.Line2D([], [], color="k", ls=(0, (1, 1)), marker="D", mfc="none",
-                                  label="off the lattice (mean over seeds, bars: std)"))
-    fig.legend(handles=handles, loc="outside lower center", ncol=6, fontsize=7)
-    fig.suptitle("Speed against error: each point one (h, h/dx, integrator); lines join the h", fontsize=10)
+        handles.append(plt.Line2D([], [], color="k", ls="none", marker="D", mfc="white",
+                                  label="off the lattice: mean over seeds, bars: std"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=5, fontsize=7)
+    fig.suptitle("Speed against error: each point one run (off the lattice: one configuration); runs that stop after "
+                 "one step are left out", fontsize=10)
     return fig
 
 
 def make(paths, outputs, options) -> None:
     table = speed_vs_error_table([io.read(p) for p in paths])
     writing.write_table(table, outputs["csv"], outputs["md"], "Speed against error, one row per configuration "
-                        "(off the lattice: the mean over seeds)")
+                        "(off the lattice: the mean over seeds)",
+                        note="state: " + "; ".join(f"{k}, {v}" for k, v in selection.STATES.items())
+                        + ". err_max is measured at that state; err_stationary is the steady solve's of the same "
+                        "configuration; pareto: on the front of (total_time_s, err_max) of its scheme and state.")
     plots.save(plot_speed_vs_error(table), outputs["pdf"], outputs["png"])

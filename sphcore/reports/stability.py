@@ -7,7 +7,7 @@ import pathlib
 import numpy as np
 import pandas as pd
 
-from .. import io, kernels, theory, writing
+from .. import io, kernels, plots, theory, writing
 from . import key
 
 
@@ -25,7 +25,8 @@ def stability_row(case: dict, ds) -> dict:
            "dt_bound": ds.attrs["dt_bound"], "dt_factor": float(ds.attrs["dt_factor"]),
            "stability_bound": int(ds.attrs["stability_bound"]),
            "any_nan": int(any(np.isnan(v).any() for v in values)),
-           "max_abs_u": float(np.max(np.abs(ds["u"].values))), "measured": math.nan, "theory": math.nan,
+           "max_abs_u": float(np.max(np.abs(ds["u"].values))),
+           "u_star_max": float(np.max(np.abs(ds["u_exact"].values))), "measured": math.nan, "theory": math.nan,
            "model": ds.attrs["model"], "diverged_reason": ds.attrs.get("diverged_reason", ""),
            # wcsph: the wall-normal velocity and the density deviation at stop
            **{name: float(ds[name]) if name in ds else math.nan for name in ("v_rms_rel", "rho_dev_max")}}
@@ -42,7 +43,48 @@ def stability_row(case: dict, ds) -> dict:
 
 
 def stability_table(cases, datasets) -> pd.DataFrame:
-    return pd.DataFrame([stability_row(c, ds) for c, ds in zip(cases, datasets)])
+    return pd.DataFrame([stability_row(c, ds) for c, ds in zip(cases, datasets)]).sort_values("case").reset_index(
+        drop=True)
+
+
+OUTCOMES = {"converged": "o", "t_max": "s", "diverged": "X"}
+BOUNDS = {"viscous": "o", "force": "^", "operator": "D", "cfl": "s"}
+
+
+def plot_stability(table: pd.DataFrame):
+    """One row per hard case: (a) the largest |u| of the run over the velocity scale max u*, its
+    outcome by marker (filled when it is the expected one; a red cross over it when not), so a
+    divergence stands 1e5 and more to the right; (b) the time step and the bound that set it."""
+    plt = plots.pyplot()
+    rows = table.reset_index(drop=True)
+    y = np.arange(len(rows))[::-1]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 0.22 * len(rows) + 2.2), sharey=True, layout="constrained")
+    scale = np.abs(rows["max_abs_u"].to_numpy(float)) / rows["u_star_max"].to_numpy(float)
+    for i, r in rows.iterrows():
+        a.plot(scale[i], y[i], ls="none", marker=OUTCOMES.get(r["outcome"], "x"), ms=6, color="k",
+               mfc="k" if r["ok"] else "white")
+        if not r["ok"]:
+            a.plot(scale[i], y[i], ls="none", marker="x", ms=11, color="#c0392b", mew=2)
+        b.plot(r["dt"], y[i], ls="none", marker=BOUNDS.get(r["dt_bound"], "x"), ms=6, color="#0b3d91",
+               mfc="#0b3d91" if r["stability_bound"] else "white")
+    a.set_xscale("log")
+    b.set_xscale("log")
+    a.set_yticks(y, rows["case"], fontsize=7)
+    a.axvline(1.0, color="0.6", lw=0.8)
+    a.set_xlabel("max |u| over the run / max u* (log)")
+    b.set_xlabel("time step dt (s, log)")
+    plots.panel_title(a, "a", "outcome: filled as expected, red cross if not")
+    plots.panel_title(b, "b", "dt and the bound that set it (hollow: the operator bound switched off)")
+    for ax in (a, b):
+        ax.grid(True, which="both", axis="x", alpha=0.3)
+    handles = [plt.Line2D([], [], ls="none", marker=m, color="k", label=o) for o, m in OUTCOMES.items()]
+    handles += [plt.Line2D([], [], ls="none", marker=m, color="#0b3d91", label=f"dt: {bnd} bound")
+                for bnd, m in BOUNDS.items() if (rows["dt_bound"] == bnd).any()]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=7)
+    bad = int((rows["ok"] == 0).sum())
+    fig.suptitle(f"Stability on hard cases: {len(rows) - bad} of {len(rows)} as expected, "
+                 f"{int(rows['any_nan'].sum())} files with a NaN", fontsize=10)
+    return fig
 
 
 def make(paths, outputs, options) -> None:
@@ -52,3 +94,4 @@ def make(paths, outputs, options) -> None:
     bad = table[table["ok"] == 0]
     note = "Every case has its expected outcome." if bad.empty else f"NOT as expected: {', '.join(bad['case'])}."
     writing.write_table(table, outputs["csv"], outputs["md"], "Stability on hard cases", note=note)
+    plots.save(plot_stability(table), outputs["pdf"], outputs["png"])
