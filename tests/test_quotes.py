@@ -22,7 +22,7 @@ def test_every_registered_quote_is_carried_by_a_file():
 
 def _copy(tmp_path):
     """The files that carry quotes and the results they read, in a scratch repository."""
-    for pattern in quotes.FILES + ("results/tables/*.csv", "results/reports/*.csv"):
+    for pattern in quotes.FILES + ("config.yaml", "results/tables/*.csv", "results/reports/*.csv"):
         for path in ROOT.glob(pattern):
             target = tmp_path / path.relative_to(ROOT)
             target.parent.mkdir(parents=True, exist_ok=True)
