@@ -147,7 +147,8 @@ def _physics(ds) -> str:
             f"rho = {selection.common(ds, 'rho'):g} kg/m$^3$")
 
 
-STATE_TEXT = {"stationary": "stationary state (steady solve)", "stop_rule": "at the stop rule, eq. (18)",
+STATE_TEXT = {"steady": "stationary state (steady solve)", "window": "time mean over the window",
+              "stop_rule": "at the stop rule, eq. (18)",
               "first_step": "after the first step", "t_max": "at t_max", "diverged": "diverged"}
 
 
@@ -334,7 +335,7 @@ def error_profiles(ds, scheme, extension, h, hdx=None, integrators=("euler", "st
             st = h_style(styles, hh)
             ax.plot(one["x2"].values, np.maximum(err, 1e-300), color=st["color"], ls=st["ls"],
                     label=f"h = {selection.fraction_label(hh)}  (max {np.max(err):.2g} m/s)")
-        if states == {"stationary"}:
+        if states == {"steady"}:
             x = np.linspace(0.0, 1.0, 201)
             floor = kernel_floor(theory.poiseuille(x, selection.common(sub, "gradp"), selection.common(sub, "mu")), m)
             low = min(low, 0.3 * float(floor.max()))

@@ -51,7 +51,7 @@ TABLES = {
         "Slip fits v = a h^2 + b h (least squares, no intercept), per state of the runs",
         ("scheme", "extension", "hdx_label", "state", "a", "b", "r2", "h_range", "n", "a_over_eq32"),
         {"a": ".5g", "b": ".5g", "r2": ".8f", "a_over_eq32": ".5f"},
-        "state: stop_rule, where eq. (18) ended the run (the paper's residual slip); stationary, the steady solve. "
+        "state: stop_rule, where eq. (18) ended the run (the paper's residual slip); steady, the steady solve. "
         "Runs that stop after their first step (continuous TAK, eq. 13; TAKR, which meets eq. (18) at once from "
         "u*) have no residual slip and no row. a_over_eq32 = a / (-gradP/(2 M0 mu)) for ASM (eq. 32). The "
         "particle schemes' slip is the deviation u - u* of the two nearest layers extrapolated to the wall "
@@ -75,6 +75,7 @@ def _reports() -> dict:
 
     return {"speed_vs_error": speed.make, "stability": stability.make, "startup": scenes.make_startup,
             "couette": scenes.make_couette, "tak_question": tak.make, "lagrangian_claims": claims.make,
+            "lagrangian_claims_full": claims.make, "matched_distance": claims.make_profiles,
             "convergence_map": convergence.make, "continuous_tak": singular.make}
 
 

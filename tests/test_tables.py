@@ -112,10 +112,10 @@ def test_slip_fits_fit_each_state_apart_and_skip_runs_of_one_step(tmp_path, make
             r.slip_bottom = r.slip_top = (1.0 if integ == "steady" else 0.9) * -(-2.0) * h ** 2 / (2 * M.M0 * 0.6)
             paths.append(io.write(r, tmp_path / f"{ext}_{integ}_{round(1 / h)}.nc"))
     ds = selection.load_runs(paths)
-    assert sorted(selection.state(ds)) == ["first_step"] * 3 + ["stationary"] * 3 + ["stop_rule"] * 3
+    assert sorted(selection.state(ds)) == ["first_step"] * 3 + ["steady"] * 3 + ["stop_rule"] * 3
     table = tables.slip_fits_table(ds).set_index("state")
     assert list(table.extension) == ["ASM", "ASM"]
-    assert table.loc["stationary", "a_over_eq32"] == pytest.approx(1.0, rel=1e-9)
+    assert table.loc["steady", "a_over_eq32"] == pytest.approx(1.0, rel=1e-9)
     assert table.loc["stop_rule", "a_over_eq32"] == pytest.approx(0.9, rel=1e-9)
 
 

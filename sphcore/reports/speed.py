@@ -31,8 +31,8 @@ def speed_vs_error_table(datasets) -> pd.DataFrame:
     """One row per configuration (scheme, extension, h, hdx, integrator, model, jitter): the state
     of its final measurement, the solve's wall time, the build time (operator assembly, lattices)
     and their sum, the peak memory of the process that ran it, the error max|u - u*| at the final
-    state and the slip error |slip| (off the lattice: the slip's time mean), as means over the
-    seeds with their standard deviations.
+    state and the slip error |slip| (off the lattice: the time mean over its window), as means over
+    the seeds with their standard deviations.
 
     err_stationary is the err_max of the steady-integrator run with the same (scheme, extension,
     h, hdx), the stationary error the run approaches, and dist_steady is max|u - u_steady| against
@@ -41,7 +41,7 @@ def speed_vs_error_table(datasets) -> pd.DataFrame:
     """
     rows = []
     for ds in datasets:
-        slip = float(ds["slip_mean"]) if "slip_mean" in ds else float(ds["slip"])
+        slip = float(ds["slip"])  # in the run's state: a time window's mean off the lattice
         rows.append({**key(ds), "hdx_requested": float(ds.attrs["hdx_requested"]), "model": ds.attrs["model"],
                      "jitter": float(ds.attrs["jitter"]), "stop_reason": ds.attrs["stop_reason"],
                      "state": selection.state(ds), "steps": int(ds["steps"]),
@@ -92,8 +92,8 @@ def pareto_front(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
 MARKERS = {"euler": "o", "implicit": "s", "steady": "^", "leapfrog": "D"}
 HDX_STYLES = ["-", "--", "-.", ":"]
 #: how each state is drawn: marker fill and the line of its front
-STATE_LOOK = {"stationary": dict(fill=True, front="-"), "stop_rule": dict(fill=False, front="--"),
-              "t_max": dict(fill=False, front=":")}
+STATE_LOOK = {"steady": dict(fill=True, front="-"), "window": dict(fill=False, front="-."),
+              "stop_rule": dict(fill=False, front="--"), "t_max": dict(fill=False, front=":")}
 
 
 def plot_speed_vs_error(table: pd.DataFrame):
