@@ -56,8 +56,9 @@ lagrangian:             # paper sec. VII: 2D particles sliding in a periodic str
   hdx: [2]              # h/dx, the paper's 2
   integrators: [leapfrog]
   L1: 1.0               # strip length along x1 (m); the paper's 1 (h = 1/60, U0M: ~1 min on 2 threads)
-  model: rows           # particles (the 2D solver) | rows (its exact row reduction: the same u to
-                        # 4e-15, far cheaper; results/reports/bench_models.md)
+  model: rows           # particles (the 2D solver) | rows (its exact row reduction, far cheaper: the same
+                        # u to 1e-10 over a run, tests/test_rows.py; 4.4e-15 after 40 steps,
+                        # results/reports/bench_models.md)
   threads: 1            # numba threads per run (the row model is serial)
 
 # -- what each figure needs (paper numbering) ---------------------------------------
@@ -69,7 +70,7 @@ figures:
   fig08: {scheme: continuous, extension: U0M, h: *h_paper, hdx: 20, zoom: [-50, 30]}   # mu Lap u at the wall vs t
   fig09: {scheme: continuous, extension: U0M, h: *h_paper, hdx: 20, integrators: [euler, steady]}  # |u - u*|: stop rule, steady
   fig10: {scheme: continuous, extensions: [U0M, ASM], h: *h_1d, hdx: 20}  # slip vs h, fits, eq. (32)
-  fig11: {scheme: continuous, extension: ASM, h: "1/20", hdx: 20}     # ASM (the text's, not the caption's U0M)
+  fig11: {scheme: continuous, extension: ASM, h: "1/20", hdx: 20}     # ASM: the text's, not the caption's U0M (caption says so)
   fig12: {scheme: continuous, extension: ASM, h: *h_paper, hdx: 20, integrators: [euler, steady]}   # ASM |u - u*|
   fig13: {scheme: continuous, extension: ASM, h: *h_paper, hdx: 20}   # ASM u at the wall vs t
   fig14: {scheme: continuous, extension: ASM, h: *h_paper, hdx: 20}   # ASM mu Lap u at the wall vs t

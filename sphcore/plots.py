@@ -111,7 +111,17 @@ def h_styles(hs) -> dict:
 
 
 def h_style(styles, h):
+    """The entry of `styles` (a dict keyed by h) nearest to h."""
     return min(styles.items(), key=lambda kv: abs(kv[0] - h))[1]
+
+
+def h_colors(hs) -> dict:
+    """The colour of each h alone (:func:`h_styles` without the line styles)."""
+    return {h: st["color"] for h, st in h_styles(hs).items()}
+
+
+#: the older names, which sphcore.reports.claims calls
+_h_colors, _color = h_colors, h_style
 
 
 def below(fig, handles=None, labels=None, ncol=3, **kwargs):

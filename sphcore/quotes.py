@@ -226,6 +226,15 @@ def unused(root=ROOT) -> list[str]:
     return sorted(set(QUOTES) - used)
 
 
+#: a decimal number as prose writes one (0.0023, 95.8, 1.8e-3, 3e-8); integers and fractions are not caught
+DECIMAL = re.compile(r"(?<![\w.])-?(?:\d+\.\d+(?:e[-+]?\d+)?|\d+e[-+]?\d+)(?![\w.])")
+
+
+def bare_numbers(text: str, kind: str) -> list[str]:
+    """The decimal numbers of `text` outside its quotes (a hand-typed result would be one)."""
+    return DECIMAL.findall(MARKERS[kind].sub("", text))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sphcore.quotes", description=__doc__.split("\n\n")[0])
     parser.add_argument("--write", action="store_true", help="rewrite the stale quotes in place")
@@ -753,15 +762,12 @@ def _(r):
 
 # the pipeline (sphcore.pipeline) ---------------------------------------------------------------
 
-@quote("plan_counts")
+@quote("plan_runs_jobs")
 def _(r):
     from . import pipeline
 
     plan = pipeline.load(r.config())
-    kinds = [p.kind for p in plan.products.values()]
-    return (f"{len(plan.runs)} run files in {len(plan.jobs)} run jobs, {len(set(plan.jobs[j].kind for j in plan.jobs))} "
-            f"numba warm-ups and {len(kinds)} products: {kinds.count('figure')} figures, {kinds.count('table')} tables "
-            f"and {kinds.count('report')} reports")
+    return f"{len(plan.runs)} runs in {len(plan.jobs)} run jobs"
 
 
 if __name__ == "__main__":

@@ -27,8 +27,11 @@ STATES = {
 ANSWERS = ("steady", "window", "stop_rule", "t_max")
 
 
-def _state(file_state: str, steps: int) -> str:
-    return "first_step" if file_state == "stop_rule" and int(steps) <= 1 else file_state
+def _state(file_state, stop_reason: str, integrator: str, steps: int) -> str:
+    if file_state not in STATES:  # a file without the variable: the state its integrator and stop imply
+        file_state = ("steady" if integrator == "steady" else "first_step" if stop_reason == "first_step_only"
+                      else stop_reason if stop_reason in ("diverged", "t_max") else "stop_rule")
+    return "first_step" if file_state == "stop_rule" and int(steps) <= 1 else str(file_state)
 
 
 def state(ds):
@@ -38,10 +41,13 @@ def state(ds):
     The run file's own ``state`` (docs/measurements.md), except that a run whose stop rule (eq. 18)
     fired at its first step counts as ``first_step``: a start from the exact u* that meets eq. (18)
     at once (TAKR; backward Euler's one long step) answers nothing about the stationary problem.
+    A file without a state (written before it was recorded) gets the one its integrator and stop
+    reason imply.
     """
     if "run" in ds.dims:
-        return np.array([_state(*args) for args in zip(ds["state"].values, ds["steps"].values)], dtype=object)
-    return _state(ds.attrs["state"], int(ds["steps"]))
+        return np.array([_state(*args) for args in zip(ds["state"].values, ds["stop_reason"].values,
+                                                       ds["integrator"].values, ds["steps"].values)], dtype=object)
+    return _state(ds.attrs.get("state"), ds.attrs["stop_reason"], ds.attrs["integrator"], int(ds["steps"]))
 
 
 def load_runs(paths) -> xr.Dataset:

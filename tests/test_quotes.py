@@ -101,3 +101,37 @@ def test_a_missing_result_is_an_error_naming_the_file(tmp_path):
 ])
 def test_numbers_are_written_as_the_prose_writes_them(x, sig, text):
     assert quotes.num(x, sig) == text
+
+
+#: the README sections whose numbers are results: each from its heading to the next one (the
+#: sec. VII claims and the models' test tolerances are not among them yet)
+RESULT_SECTIONS = ("**The slip of the particle schemes.**", "### The paper's open question",
+                   "### Slip and error as h", "### Speed against error", "### Stability on hard cases",
+                   "### Scenes beyond the paper")
+#: decimal numbers the prose may type: every number of config.yaml (an input), and these
+TYPED = {"3.25": "the paper's printed coefficient of eq. (32)", "0.08": "the time axis of the paper's Fig. 8",
+         "1.05": "the claims' threshold for a larger U0M slip (sphcore.reports.claims.UP)"}
+
+
+def _section(text, start):
+    at = text.index(start)
+    ends = ("\n## ",) if start.startswith("**") else ("\n## ", "\n### ")
+    return text[at:min([text.find(e, at + len(start)) for e in ends if text.find(e, at + len(start)) > 0]
+                       + [len(text)])]
+
+
+def test_no_result_is_typed_by_hand_in_the_results_sections_and_the_captions():
+    """A decimal number outside a quote is an input (config.yaml), one of TYPED, or a result typed
+    by hand: make it a quote (docs/quotes.md)."""
+    allowed = set(quotes.DECIMAL.findall((ROOT / "config.yaml").read_text())) | set(TYPED)
+    readme = (ROOT / "README.md").read_text()
+    texts = {f"README.md {s}": (_section(readme, s), ".md") for s in RESULT_SECTIONS}
+    texts |= {p.name: (p.read_text(), ".rst") for p in (ROOT / "workflow" / "report").glob("*.rst")}
+    typed = {where: bad for where, (text, kind) in texts.items()
+             if (bad := sorted(set(quotes.bare_numbers(text, kind)) - allowed))}
+    assert not typed, typed
+
+
+def test_bare_numbers_sees_only_what_is_outside_the_quotes():
+    text = "u = 0.0023 m/s <!-- quote:x -->1.8e-3<!-- /quote:x --> at 3e-8, h = 1/20, 26 steps, v1.2.3"
+    assert quotes.bare_numbers(text, ".md") == ["0.0023", "3e-8"]

@@ -98,11 +98,11 @@ STATE_LOOK = {"steady": dict(fill=True, front="-"), "window": dict(fill=False, f
 
 def plot_speed_vs_error(table: pd.DataFrame):
     """Work-precision diagram: build + solve time against max|u - u*| at each run's final state,
-    log-log, one panel per scheme; colour = extension, marker = integrator, filled = stationary
-    state, hollow = the stop rule (or t_max), lines join the h of one configuration; the Pareto
-    front of each state of the panel's scheme (solid: stationary, dashed: stop rule, dotted:
-    t_max); off the lattice the mean over seeds with bars of its spread. Runs after one step (no
-    answer to the stationary problem) are left out."""
+    log-log, one panel per scheme; colour = extension, marker = integrator, filled = the steady
+    state, hollow = the stop rule, t_max or a window, lines join the h of one configuration; the
+    Pareto front of each state of the panel's scheme (solid: steady, dash-dot: window, dashed: stop
+    rule, dotted: t_max); off the lattice the mean over seeds with bars of its spread. Runs after
+    one step (no answer to the stationary problem) are left out."""
     plt = plots.pyplot()
     shown = table[table["state"].isin(selection.ANSWERS)]
     schemes = [s for s in ("continuous", "eulerian", "lagrangian") if s in set(shown["scheme"])]
@@ -137,7 +137,7 @@ def plot_speed_vs_error(table: pd.DataFrame):
                 if i in set(shown["integrator"])]
     handles += [plt.Line2D([], [], color="k", marker="o", ls="none", label="filled: stationary state (steady)"),
                 plt.Line2D([], [], color="k", marker="o", mfc="white", ls="none",
-                           label="hollow: stop rule, eq. (18) (off the lattice: t_max)")]
+                           label="hollow: stop rule, eq. (18), t_max or a time window")]
     handles += [plt.Line2D([], [], color="0.3", lw=2.4, alpha=0.5, ls=STATE_LOOK[st]["front"],
                            label=f"Pareto front, {plots.STATE_TEXT[st]}") for st in STATE_LOOK
                 if (shown["state"] == st).any()]
