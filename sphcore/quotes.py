@@ -430,7 +430,8 @@ def _first_step_text(r) -> str:
     every = all((takr[takr.scheme == s].state == "first_step").all() for s in once)
     return (f"Continuous TAK runs its first step only (eq. 13, the figure below). TAKR, started from u*, meets "
             f"eq. (18) at its first step {'in every' if every else 'in some'} run of the "
-            f"{' and '.join(once)} grids (max |mu <Lap u> - gradP| is below tol at once), so it has no residual slip "
+            f"{', '.join(once[:-1]) + ' and ' + once[-1] if len(once) > 1 else ''.join(once)} grids "
+            f"(max |mu <Lap u> - gradP| is below tol at once), so it has no residual slip "
             f"to fit: its rows of the grids are first-step states.")
 
 
@@ -538,17 +539,12 @@ def _(r):
 
 @quote("tak_question_caption")
 def _(r):
-    tq = r("reports/tak_question")
-    e = tq[(tq.scheme == "eulerian") & (tq.extension == "TAK") & np.isclose(tq.h, 1 / 20)]
-    rows = tq[(tq.model == "rows") & (tq.extension == "TAK") & np.isclose(tq.h, 1 / 20) & (tq.hdx_requested == 2)]
-    parts = tq[(tq.model == "particles") & (tq.extension == "TAK") & np.isclose(tq.h, 1 / 20)]
-    lag = float(rows.slip.iloc[0])
-    at2 = float(e[e.hdx_requested == 2].slip.iloc[0])
-    far = float(e[np.isclose(e.hdx_requested, 512 / 15)].slip.iloc[0])
-    return (f"At the Lagrangian runs' h/dx = 2 the TAK slip is {num(lag / far, 2)} times its h/dx = 512/15 value "
-            f"(h = 1/20: {num(lag, 3)} against {num(far, 3)} m/s, both by the deviation estimator); the 2D "
-            f"particles give the row model's slip {agree(float(parts.slip.iloc[0]) / lag - 1)} and the eulerian "
-            f"column's at the same h/dx = 2 {agree(lag / at2 - 1)}.")
+    s = _tak_slips(r)
+    return (f"At the Lagrangian runs' h/dx = 2 the TAK slip is {num(s['rows'] / s['eulerian_far'], 2)} times its "
+            f"h/dx = 512/15 value (h = 1/20: {num(s['rows'], 3)} against {num(s['eulerian_far'], 3)} m/s, both by "
+            f"the deviation estimator); the 2D particles give the row model's slip "
+            f"{agree(s['particles'] / s['rows'] - 1)} and the eulerian column's at the same h/dx = 2 "
+            f"{agree(s['rows'] / s['eulerian_2'] - 1)}.")
 
 
 @quote("convergence_caption")
@@ -613,6 +609,19 @@ def _(r):
     return "\n".join(lines)
 
 
+def _tak_slips(r, h: float = 1 / 20) -> dict:
+    """TAK at h (tak_question): the lagrangian row model's and 2D particles' slips at h/dx = 2 (the
+    particles' NaN without that case) and the eulerian column's at h/dx = 2 and 512/15."""
+    tq = r("reports/tak_question")
+    tak = tq[(tq.extension == "TAK") & np.isclose(tq.h, h)]
+    e = tak[tak.scheme == "eulerian"]
+    parts = tak[tak.model == "particles"]
+    return {"rows": float(tak[(tak.model == "rows") & (tak.hdx_requested == 2)]["slip"].iloc[0]),
+            "particles": float(parts.slip.iloc[0]) if len(parts) else float("nan"),
+            "eulerian_2": float(e[e.hdx_requested == 2]["slip"].iloc[0]),
+            "eulerian_far": float(e[np.isclose(e.hdx_requested, 512 / 15)]["slip"].iloc[0])}
+
+
 @quote("tak_question_findings")
 def _(r):
     tq = r("reports/tak_question")
@@ -622,20 +631,17 @@ def _(r):
     pick = [x for x in (1.5, 2, 8, 512 / 15, 64) if np.isclose(g.index, x).any()]
     gs = ", ".join(f"{num(g[g.index[np.isclose(g.index, x)]].iloc[0], 3)} ({frac(x)})" for x in pick)
     h = 1 / 20
-    rows = tq[(tq.model == "rows") & (tq.extension == "TAK") & np.isclose(tq.h, h) & (tq.hdx_requested == 2)].iloc[0]
-    parts = tq[(tq.model == "particles") & (tq.extension == "TAK") & np.isclose(tq.h, h)]
-    at2 = float(e[np.isclose(e.h, h) & (e.hdx_requested == 2)]["slip"].iloc[0])
-    far = float(e[np.isclose(e.h, h) & np.isclose(e.hdx_requested, 512 / 15)]["slip"].iloc[0])
-    particles = (f"; the 2D particles give the row model's slip {agree(float(parts.slip.iloc[0]) / rows.slip - 1)}"
-                 if len(parts) else "")
+    s = _tak_slips(r, h)
+    particles = (f"; the 2D particles give the row model's slip {agree(s['particles'] / s['rows'] - 1)}"
+                 if np.isfinite(s["particles"]) else "")
     return "\n".join([
         f"- **TAK's slip is a dx effect:** v = (-gradP/mu) dx^2 g(h/dx). The curves of every h collapse in panel "
         f"(b), to {pct(spread, 1)} at each h/dx: g = {gs}.",
         "- **ASM's slip is an h effect** (eq. 32).",
         f"- **The particle motion does not cause it.** At h = {frac(h)}, h/dx = 2 the lagrangian TAK slip "
-        f"({num(rows.slip, 3)} m/s, the row model{particles}) equals the eulerian column's at the same h/dx "
-        f"{agree(rows.slip / at2 - 1)}. It is {num(rows.slip / far, 2)} times the eulerian slip at "
-        f"h/dx = 512/15 ({num(far, 3)} m/s).",
+        f"({num(s['rows'], 3)} m/s, the row model{particles}) equals the eulerian column's at the same h/dx "
+        f"{agree(s['rows'] / s['eulerian_2'] - 1)}. It is {num(s['rows'] / s['eulerian_far'], 2)} times the "
+        f"eulerian slip at h/dx = 512/15 ({num(s['eulerian_far'], 3)} m/s).",
     ])
 
 
@@ -666,8 +672,9 @@ def _(r):
     parts = []
     for (scheme, st), g in front.groupby(["scheme", "state"], sort=False):
         exts = ", ".join(dict.fromkeys(g.sort_values("err_max").extension))
-        parts.append(f"{scheme} `{st}`: {exts} ({num(g.err_max.min(), 2)} to "
-                     f"{num(g.err_max.max(), 2)} m/s)")
+        span = (num(g.err_max.min(), 2) if num(g.err_max.min(), 2) == num(g.err_max.max(), 2)
+                else f"{num(g.err_max.min(), 2)} to {num(g.err_max.max(), 2)}")
+        parts.append(f"{scheme} `{st}`: {exts} ({span} m/s)")
     one = speed[speed.state == "first_step"]
     return (f"The build is a median {num(ratio.get('continuous', float('nan')), 2)} times the solve for the continuous "
             f"runs, {num(ratio.get('eulerian', float('nan')), 2)} for the eulerian ones, so the cost is the time to "
