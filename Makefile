@@ -5,6 +5,7 @@
 # make test-slurm : the Slurm test, which installs slurm-wlm and munge (apt-get, root) if missing and
 #             starts a private single-node Slurm, stopped again at its end (SPHCORE_SLURM_TESTS=1;
 #             one Slurm per machine: it waits for /tmp/sphcore-slurm.lock)
+# make quotes : rewrite the numbers quoted in README.md, docs/ and the captions from results/ (docs/quotes.md)
 #
 # Python 3.11, 3.12 or 3.13: the first of python3.11, python3.12, python3.13 that runs, or the one
 # given, `make test PYTHON=python3.13`. The venv is built from that interpreter, and rebuilt when
@@ -16,7 +17,7 @@ PY_VERSION := $(shell $(PYTHON) -c 'import sys; print("%d.%d" % sys.version_info
 STAMP := $(VENV)/.installed-$(PY_VERSION)
 NUMBA_CACHE := $${XDG_CACHE_HOME:-$$HOME/.cache}/sphcore/numba
 
-.PHONY: venv all test test-fast test-slurm clean clean-venv
+.PHONY: venv all quotes test test-fast test-slurm clean clean-venv
 
 venv: $(STAMP)
 
@@ -34,6 +35,10 @@ $(STAMP): requirements.lock pyproject.toml
 
 all: venv
 	$(VENV)/bin/snakemake -j2 all
+	$(VENV)/bin/python -m sphcore.quotes --write
+
+quotes: venv
+	$(VENV)/bin/python -m sphcore.quotes --write
 
 # two workers on the 2-core machine, each taking whole files (the pipeline tests share one build)
 test: venv

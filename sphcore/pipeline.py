@@ -41,11 +41,13 @@ CASE_KEYS = ("expect", "measure", "label")
 FIELDS = {f.name for f in dataclasses.fields(RunParams)}
 #: a particle run of more than this many particles is a job of its own, with two threads
 HEAVY_MODELS, HEAVY_PARTICLES = ("particles", "wcsph"), 5000
-#: reports that are lists of independent cases (a table only): a disabled scheme takes its
+#: reports that are lists of independent cases: a disabled scheme takes its
 #: cases out; every other report compares its cases and is not made without one of its schemes
 CASE_LISTS = ("stability",)
 #: code whose edits rerun the runs, the figures and tables, the reports (the rest of sphcore/)
 POST_FILES = ("plots.py", "selection.py", "tables.py", "writing.py", "products.py", "pipeline.py")
+#: code that makes neither a run nor a product (the numbers quoted in the prose, docs/quotes.md)
+PROSE_FILES = ("quotes.py",)
 
 
 class ConfigError(ValueError):
@@ -424,9 +426,8 @@ class Plan:
 
     @staticmethod
     def _report_outputs(name: str) -> dict:
-        """csv + md (the table) and pdf + png (the figure); a list of cases is a table only."""
-        kinds = ("csv", "md") if name in CASE_LISTS else ("csv", "md", "pdf", "png")
-        return {ext: f"results/reports/{name}.{ext}" for ext in kinds}
+        """csv + md (the table) and pdf + png (the figure)."""
+        return {ext: f"results/reports/{name}.{ext}" for ext in ("csv", "md", "pdf", "png")}
 
     # what Snakemake needs ------------------------------------------------------------------
     def argv(self, path: str) -> str:
@@ -488,7 +489,7 @@ def source_hashes() -> dict:
     """SHA-256 (16 hex digits) of the simulation code (every sphcore module but the
     post-processing ones), the post-processing code and the report code."""
     root = ROOT / "sphcore"
-    files = sorted(root.rglob("*.py"))
+    files = sorted(p for p in root.rglob("*.py") if p.name not in PROSE_FILES)
 
     def digest(paths):
         h = hashlib.sha256()

@@ -14,8 +14,40 @@ import xarray as xr
 
 from . import io, kernels
 
-#: stop reasons of a run that reached its stationary state (slip fits use only these)
-STATIONARY = ("converged",)
+#: the state a run's final measurement is of (:func:`state`; docs/measurements.md), and what it means
+STATES = {
+    "steady": "the stationary state of the discrete problem, solved directly (the steady integrator)",
+    "window": "a time mean over the run's window (off the lattice: after 5 slowest-mode time constants)",
+    "stop_rule": "where the paper's stop rule, eq. (18), ended the run, after more than one step",
+    "t_max": "at t_max, eq. (18) not met",
+    "first_step": "after one step: a first-step-only run (eq. 13), or eq. (18) met at the first step",
+    "diverged": "the last finite state of a diverged run",
+}
+#: the states that answer the stationary problem: the slip fits and the Pareto fronts use only these
+ANSWERS = ("steady", "window", "stop_rule", "t_max")
+
+
+def _state(file_state, stop_reason: str, integrator: str, steps: int) -> str:
+    if file_state not in STATES:  # a file without the variable: the state its integrator and stop imply
+        file_state = ("steady" if integrator == "steady" else "first_step" if stop_reason == "first_step_only"
+                      else stop_reason if stop_reason in ("diverged", "t_max") else "stop_rule")
+    return "first_step" if file_state == "stop_rule" and int(steps) <= 1 else str(file_state)
+
+
+def state(ds):
+    """The state (:data:`STATES`) of each run's final measurement: an array along ``run`` for
+    stacked runs (:func:`load_runs`), a string for one run file (:func:`sphcore.io.read`).
+
+    The run file's own ``state`` (docs/measurements.md), except that a run whose stop rule (eq. 18)
+    fired at its first step counts as ``first_step``: a start from the exact u* that meets eq. (18)
+    at once (TAKR; backward Euler's one long step) answers nothing about the stationary problem.
+    A file without a state (written before it was recorded) gets the one its integrator and stop
+    reason imply.
+    """
+    if "run" in ds.dims:
+        return np.array([_state(*args) for args in zip(ds["state"].values, ds["stop_reason"].values,
+                                                       ds["integrator"].values, ds["steps"].values)], dtype=object)
+    return _state(ds.attrs.get("state"), ds.attrs["stop_reason"], ds.attrs["integrator"], int(ds["steps"]))
 
 
 def load_runs(paths) -> xr.Dataset:
