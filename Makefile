@@ -38,10 +38,12 @@ test: venv
 test-fast: venv
 	$(VENV)/bin/python -m pytest -q -n 2 -m "not slow"
 
-# Generated files only: the environment ($(VENV)) and committed results stay. numba's cache of
-# sphcore goes too (every source state; `python -m sphcore clean-cache` does the same).
+# Generated files only: the environment ($(VENV)) and committed results stay (every experiment's
+# figures, tables and reports). numba's cache of sphcore goes too (every source state;
+# `python -m sphcore clean-cache` does the same).
 clean:
-	rm -rf results/runs results/logs results/benchmarks .snakemake .pytest_cache *.egg-info
+	rm -rf results/*/runs results/*/logs results/*/benchmarks results/*/provenance results/*/report.html
+	rm -rf .snakemake .pytest_cache *.egg-info
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -exec rm -rf {} +
 	rm -rf "$(NUMBA_CACHE)" "$${TMPDIR:-/tmp}/sphcore-numba-$$(id -u)"
 

@@ -1,54 +1,68 @@
-# The pipeline (docs/pipeline.md): every run, figure, table and report config.yaml asks for.
+# The pipeline (docs/pipeline.md): every run, figure, table and report a config asks for, all under
+# results/{experiment}/ (config.yaml's experiment is the paper's, results/paper/).
 #
-#   snakemake -j2 all                        # everything (the default target)
-#   snakemake -j2 fig10                      # one figure: results/figures/fig10.pdf and .png
-#   snakemake --report results/report.html   # figures and tables with their captions, one HTML file
+#   snakemake -j2 all                                  # everything (the default target)
+#   snakemake -j2 fig10                                # one figure: results/paper/figures/fig10.pdf, .png
+#   snakemake -j2 all --configfile my.yaml             # an experiment of its own: my.yaml names it
+#   snakemake --report results/paper/report.html       # figures and tables with their captions
 #
 # The logic is sphcore.pipeline (unit-tested): it validates the config (JSON schema
-# workflow/schemas/config.schema.yaml, then every run through sphcore.RunParams) and
-# plans the run files, the jobs that make them and the products; the rules below
-# only hand that plan to Snakemake.
+# workflow/schemas/config.schema.yaml, then every run through sphcore.RunParams), plans the run
+# files, finds the runs not made yet and the jobs that make them, and the products; the rules
+# below only hand that plan to Snakemake.
 import os
 import sys
-from pathlib import Path
 
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
+from snakemake_interface_executor_plugins.settings import DeploymentMethod
 
 min_version("9.0")
 
 
-configfile: "config.yaml"
+# the workflow's own config, wherever the working directory is (--directory); a --configfile
+# overrides it key by key (a config complete in itself: add --replace-workflow-config)
+configfile: f"{workflow.basedir}/config.yaml"
 
 
 # every job imports the sphcore of this checkout, the one the source hashes cover
 sys.path.insert(0, workflow.basedir)
 os.environ.update(PYTHONPATH=os.pathsep.join(p for p in [workflow.basedir, os.getenv("PYTHONPATH")] if p))
-from sphcore import pipeline  # noqa: E402
+from sphcore import pipeline, sources  # noqa: E402
 from sphcore.schemes import KINDS  # noqa: E402  (the numba warm-ups, one per kind of model)
 
 try:
     PLAN = pipeline.load(config, workflow.basedir)
 except pipeline.ConfigError as exc:
     raise WorkflowError(str(exc)) from None
-# a run file that is truncated or damaged (a crash of the machine, a full disk) would pass as
-# up to date: move it aside (NAME.nc.corrupt) so that its job reruns
-if workflow.is_main_process:  # not again in every job (a Slurm job reads this file too)
-    pipeline.check_runs(PLAN)
-HASH = pipeline.source_hashes()
-PYTHON = sys.executable
+HASH = sources.hashes()
+ROOT = PLAN.root
+# with `--sdm conda` every rule runs in workflow/envs/sphcore.yaml's environment and its shell commands
+# call that environment's python; else this Snakemake's own (the .venv of `make venv`)
+CONDA = DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method
+PYTHON = "python" if CONDA else sys.executable
+# the runs to make (missing, damaged, made by other simulation code; a run made already is never
+# made again) and their jobs; a job's own Snakemake process on a cluster node checks only its runs
+if workflow.is_main_process:
+    TARGETS = None
+else:
+    TARGETS = pipeline.runs_of_jobs(PLAN, {spec.rulename for spec in workflow.dag_settings.target_jobs})
+JOBS = PLAN.jobs(pipeline.check_runs(PLAN, code=HASH["sim"], paths=TARGETS))
 
 
 report: "workflow/report/workflow.rst"
 
 
+include: "workflow/rules/report.smk"
 include: "workflow/rules/runs.smk"
 include: "workflow/rules/products.smk"
 
 
 rule all:
-    """Every run file and every figure, table and report."""
+    """Every run file, the manifest of the experiment and every figure, table and report."""
     default_target: True
     localrule: True
     input:
         PLAN.outputs(),
+    message:
+        f"all: {len(PLAN.runs)} runs and {len(PLAN.products)} figures, tables and reports in {ROOT}"

@@ -11,9 +11,15 @@
 # is four runs. Run options are those of `python -m sphcore run` ('_' for '-').
 #
 # Numbers may be written as decimals (0.05) or as fractions in quotes or not
-# ("1/20", 512/15). Run files are named by the fractions with '-' for '/':
-#   results/runs/{scene}/{scheme}/{extension}/{integrator}/h1-20_hdx512-15.nc
+# ("1/20", 512/15). Run files are named by the fractions with '-' for '/' and a key of
+# every other run parameter (sphcore.io.run_key):
+#   results/paper/runs/grid/{scheme}/{extension}/{integrator}/h1-20_hdx512-15_{key}.nc
 # so 0.05 and 1/20 name the same run.
+
+# -- the experiment: every run and product goes to results/{experiment}/ (docs/pipeline.md). --
+# "paper" is this file's: a config that makes other runs or products (--configfile my.yaml)
+# must name its own experiment, so that it never writes over the paper's results.
+experiment: paper
 
 # -- physics and numerics, the same for every run (docs/physics.md, docs/kernel.md) --
 physics:
@@ -80,7 +86,7 @@ figures:
       - {scheme: eulerian, extensions: [U0M, ASM, TAK, TAKC, ADAMI], h: *h_1d, hdx: "512/15"}
       - {scheme: lagrangian, extensions: [U0M, ASM, TAK, TAKC, ADAMI], h: *h_1d, hdx: 2}
 
-# -- what each table needs, results/tables/{name}.csv and .md -------------------------
+# -- what each table needs, results/paper/tables/{name}.csv and .md -------------------
 tables:
   laplacian_boundary:   # eq. (10)-(12) for u = U_B + x^p: theory vs continuous vs eulerian (no runs)
     extensions: [U0M, ASM, TAK, TAKR]
@@ -99,11 +105,12 @@ tables:
     h: ["1/20"]
     hdx: {continuous: 20, eulerian: [20, "512/15"], lagrangian: 2}
 
-# -- reports beyond the paper, results/reports/ -------------------------------------------
+# -- reports beyond the paper, results/paper/reports/ -------------------------------------
 # speed_vs_error uses every grid run above. Each other report runs its "cases": a case
 # is a sweep of run options on top of `physics` (plus the report's `defaults`), named by
 # its key, in which {extension}, {h}, {hdx}, ... stand for the run's values ('1/20' ->
-# '1-20'): one netCDF file results/runs/cases/{report}/{name}.nc per run.
+# '1-20'): one netCDF file results/paper/runs/cases/{report}/{name}_{key}.nc per run. A name
+# holds letters, digits, '_', '-' and '.' besides its {field} placeholders.
 reports:
   stability:            # hard cases: expect = the outcome that must come out; measure = what else to read
     cases:

@@ -14,12 +14,16 @@ from __future__ import annotations
 import argparse
 import collections
 import contextlib
+import dataclasses
 import fractions
 import os
 import re
 import shlex
 import signal
 import sys
+import textwrap
+
+import numpy as np
 
 from . import extensions, integrators, io, kernels, schemes
 from .params import DENSITY, LONG_RUN_S, SCENES, ParameterError, RunParams, check_resources, parse_number
@@ -49,11 +53,12 @@ def _numbers(text: str) -> tuple:
 
 #: (flag, RunParams field, argparse keywords) of every `run` option beyond --out.
 RUN_OPTIONS = (
-    ("--scheme", "scheme", dict(required=True, metavar="|".join(schemes.SCHEMES))),
-    ("--extension", "extension", dict(required=True, metavar="|".join(extensions.REGISTRY))),
+    ("--scheme", "scheme", dict(required=True, metavar="|".join(schemes.SCHEMES), help="the discretisation:")),
+    ("--extension", "extension", dict(required=True, metavar="|".join(extensions.REGISTRY),
+                                      help="how the velocity is extended into the wall:")),
     ("--h", "h", dict(required=True, type=_number, help="smoothing length, e.g. 1/20")),
     ("--hdx", "hdx", dict(required=True, type=_number, help="h/dx requested, e.g. 512/15")),
-    ("--scene", "scene", dict(metavar="|".join(SCENES))),
+    ("--scene", "scene", dict(metavar="|".join(SCENES), help="the flow:")),
     ("--gradp", "gradp", dict(type=_number, help="pressure gradient (Pa/m)")),
     ("--mu", "mu", dict(type=_number, help="dynamic viscosity (Pa s)")),
     ("--rho", "rho", dict(type=_number, help="density (kg/m^3)")),
@@ -69,14 +74,14 @@ RUN_OPTIONS = (
     ("--stability-estimate", "stability_estimate", dict(metavar="gershgorin|spectral",
                                                         help="operator bound: Gershgorin or the exact Euler limit")),
     ("--integrator", "integrator", dict(metavar="|".join(integrators.REGISTRY),
-                                        help="time integrator (default: the scheme's)")),
-    ("--kernel", "kernel", dict(metavar="|".join(kernels.REGISTRY))),
+                                        help="the time integrator:")),
+    ("--kernel", "kernel", dict(metavar="|".join(kernels.REGISTRY), help="the smoothing kernel:")),
     ("--support", "support", dict(type=_number, help="kernel support radius in units of h")),
     ("--kernel-dim", "kernel_dim", dict(type=int, help="dimension the kernel is normalised in")),
     ("--L1", "L1", dict(type=_number, help="strip length along x1, lagrangian (m)")),
     ("--model", "model", dict(metavar="|".join(sorted({m for s in schemes.SCHEMES.values() for m in s.models})),
-                              help="model of the scheme (lagrangian: rows, particles, wcsph)")),
-    ("--wall-layers", "wall_layers", dict(type=int, help="wall layers (default: fill the support)")),
+                              help="the model of the scheme:")),
+    ("--wall-layers", "wall_layers", dict(type=int, help="wall layers of ghost or dummy particles")),
     ("--snapshot-times", "snapshot_times", dict(type=_numbers, help="extra profile times, e.g. 0.05,0.1")),
     ("--threads", "threads", dict(type=int, help="numba threads")),
     ("--jitter", "jitter", dict(type=_number, help="particles: move the initial positions by up to this "
@@ -121,9 +126,69 @@ def number_text(x: float) -> str:
     return str(f) if float(f) == x else repr(x)
 
 
+#: the choices of the options that are not registries, one line each
+CHOICE_HELP = {
+    "scene": {"poiseuille": "plane Poiseuille flow started from its exact solution (the paper)",
+              "poiseuille_startup": "the same flow started from rest (Morris et al. 1997)",
+              "couette": "the top wall moving at --u-top, no pressure gradient",
+              "plug": "a uniform --u-plug that violates the wall condition (eq. 14)"},
+    "stability_estimate": {"gershgorin": "Gershgorin's bound on the operator's largest eigenvalue",
+                           "spectral": "the exact explicit-Euler limit (1D schemes)"},
+    "density": {"continuity": "drho/dt by the continuity equation", "summation": "rho = sum of m W"},
+}
+
+
+def _choices(field: str) -> dict:
+    """{choice: one line} of an option with named choices ({} for the others)."""
+    if field == "scheme":
+        return {s.name: s.description for s in schemes.SCHEMES.values()}
+    if field == "extension":
+        return {e.name: e.description for e in extensions.REGISTRY.values()}
+    if field == "integrator":
+        return {i.name: f"{i.description} ({i.problem} models)" for i in integrators.REGISTRY.values()}
+    if field == "model":
+        out = {}
+        for scheme in schemes.SCHEMES.values():
+            for model in scheme.models.values():
+                out.setdefault(model.name, [model.description, []])[1].append(scheme.name)
+        return {name: f"{text} ({', '.join(owners)})" for name, (text, owners) in sorted(out.items())}
+    if field == "kernel":
+        return {name: (cls.__doc__ or name).strip().splitlines()[0] for name, cls in kernels.REGISTRY.items()}
+    return CHOICE_HELP.get(field, {})
+
+
+def _default(field: str) -> str:
+    """The default of a RunParams field as the help shows it."""
+    if field in ("model", "integrator"):
+        attr = f"default_{field}"
+        return "the scheme's: " + ", ".join(f"{s.name} {getattr(s, attr)}" for s in schemes.SCHEMES.values())
+    value = {f.name: f.default for f in dataclasses.fields(RunParams)}[field]
+    if value is None:
+        return "as many as the kernel support needs"
+    if isinstance(value, bool):
+        return "on; this flag turns it off" if value else "off"
+    if value == ():
+        return "none"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Help whose line breaks are kept (each choice on a line of its own), the rest wrapped."""
+
+    def _split_lines(self, text, width):
+        return [part for line in text.splitlines()
+                for part in (textwrap.wrap(line, width, subsequent_indent="    " if line.startswith("  ") else "")
+                             or [""])]
+
+
 def _add_run_options(parser) -> None:
     for flag, field, kwargs in RUN_OPTIONS:
-        parser.add_argument(flag, dest=field, default=argparse.SUPPRESS, **kwargs)
+        lines = [kwargs["help"]] if "help" in kwargs else []
+        lines += [f"  {name}: {text}" for name, text in _choices(field).items()]
+        if not kwargs.get("required"):
+            lines.append(f"(default: {_default(field)})")
+        parser.add_argument(flag, dest=field, default=argparse.SUPPRESS,
+                            **{**kwargs, "help": "\n".join(lines).replace("%", "%%")})
     parser.add_argument("--out", required=True, help="output netCDF file")
 
 
@@ -132,7 +197,11 @@ def _parser() -> _Parser:
                      description="SPH no-slip boundary study on plane Poiseuille flow.")
     commands = parser.add_subparsers(dest="command", required=True,
                                      metavar="{run,batch,inspect,warmup,registry,clean-cache}")
-    _add_run_options(commands.add_parser("run", allow_abbrev=False, help="run one simulation, write one netCDF file"))
+    _add_run_options(commands.add_parser("run", allow_abbrev=False, formatter_class=_HelpFormatter,
+                                         help="run one simulation, write one netCDF file",
+                                         description="Run one simulation and write one netCDF file (docs/cli.md). "
+                                                     "Exit status: 0 written; 3 written, the run diverged; "
+                                                     "1 failed, nothing written; 2 a bad argument."))
     batch = commands.add_parser("batch", allow_abbrev=False,
                                 help="several runs in one process, each given as one quoted string of run options")
     batch.add_argument("--threads", type=int, default=1, help="numba threads for every run")
@@ -149,7 +218,7 @@ def _parser() -> _Parser:
 
 
 def _run_parser() -> _Parser:
-    parser = _Parser(prog="sphcore run", allow_abbrev=False)
+    parser = _Parser(prog="sphcore run", allow_abbrev=False, formatter_class=_HelpFormatter)
     _add_run_options(parser)
     return parser
 
@@ -171,8 +240,10 @@ def _set_threads(requested: int, prog: str) -> int:
     return used
 
 
-def _prepare(args: argparse.Namespace, prog: str, threads: int | None = None) -> tuple:
-    """(RunParams, output path) of parsed run options, checked before any work (UsageError)."""
+def _prepare(args: argparse.Namespace, prog: str, threads: int | None = None, same_run: bool = False) -> tuple:
+    """(RunParams, output path) of parsed run options, checked before any work (UsageError); with
+    `same_run` (batch: the pipeline's keyed run paths) an existing run file of other parameters at
+    the output is refused too."""
     fields = {k: v for k, v in vars(args).items() if k not in ("command", "out")}
     if threads is not None:
         fields["threads"] = threads
@@ -181,15 +252,30 @@ def _prepare(args: argparse.Namespace, prog: str, threads: int | None = None) ->
         cost = check_resources(params)
         used = _set_threads(params.threads, prog)
         io.check_output_path(args.out)
+        if same_run:
+            io.check_replace(args.out, params)
     except ParameterError as exc:
         raise UsageError(f"{prog}: error: {_flagged(exc)}") from None
     if cost.seconds > LONG_RUN_S:
-        print(f"{prog}: note: {args.out}: this run will take {cost.describe()} (a rough estimate, "
-              "docs/cli.md)", file=sys.stderr)
+        print(f"{prog}: note: {args.out}: this run may take {cost.describe()}; a run that converges stops "
+              "sooner (a rough estimate, docs/cli.md)", file=sys.stderr)
     return (params if used == params.threads else params.replace(threads=used)), args.out
 
 
-def _run_one(params: RunParams, out: str, command: list) -> int:
+#: the exit status of a run that diverged: its file is written, holding the last finite state
+DIVERGED = 3
+
+
+def _divergence(result) -> str:
+    """Why a run diverged, in one line: the model's own reason (wcsph: a particle that crossed a
+    wall line, ...) or the driver's rule (`driver.growth_bound`)."""
+    reason = result.extra_attrs.get("diverged_reason") or (
+        "the velocity left 1e6 times its scale or stopped being finite")
+    return f"diverged at step {result.steps} (t = {result.steps * result.dt:.4g} s): {reason}"
+
+
+def _run_one(params: RunParams, out: str, command: list, same_run: bool = False) -> int:
+    """Run and write one run: 0, DIVERGED (written, the run diverged) or 1 (nothing written)."""
     from .driver import run
     from .progress import Progress
 
@@ -200,7 +286,7 @@ def _run_one(params: RunParams, out: str, command: list) -> int:
     for note in result.notes:
         print(f"sphcore run: note: {note}", file=sys.stderr)
     try:
-        path = io.write(result, out, command=shlex.join(["python", "-m", "sphcore", *command]))
+        path = io.write(result, out, command=shlex.join(["python", "-m", "sphcore", *command]), same_run=same_run)
     except io.DiskFullError:
         print(f"sphcore run: error: no space left on device; nothing written to {out}", file=sys.stderr)
         return 1
@@ -210,6 +296,10 @@ def _run_one(params: RunParams, out: str, command: list) -> int:
     print(f"{result.stop_reason}: steps={result.steps} slip={result.slip:.6g} "
           f"err_max={result.err_max:.3g} wall_time={result.wall_time_s:.3g} s")
     print(path)
+    if result.stop_reason == "diverged":
+        print(f"sphcore run: {_divergence(result)}; {path} keeps the last finite state (exit status {DIVERGED})",
+              file=sys.stderr)
+        return DIVERGED
     return 0
 
 
@@ -219,17 +309,19 @@ def _run(args: argparse.Namespace, argv: list) -> int:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    """Every run checked first (a bad one stops the batch before any work), then run in order."""
+    """Every run checked first (a bad one stops the batch before any work), then run in order; 0
+    when every file was written (a diverged run too: the pipeline's hard cases diverge on purpose)."""
     runs = []
     for text in args.runs:
         tokens = shlex.split(text)
         runs.append((*_prepare(_run_parser().parse_args(_glue_negative_values(tokens)), "sphcore batch",
-                               args.threads), tokens))
+                               args.threads, same_run=True), tokens))
     status = 0
     for params, out, tokens in runs:
         command = ["run", *tokens, f"--threads={params.threads}"]
         print(f"$ python -m sphcore {shlex.join(command)}", flush=True)
-        status = max(status, _run_one(params, out, command))
+        code = _run_one(params, out, command, same_run=True)
+        status = max(status, 0 if code == DIVERGED else code)
     return status
 
 
@@ -237,18 +329,45 @@ def _fmt(value) -> str:
     return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
+#: the RunParams fields that `summary` shows on lines of their own (the others: "options")
+SHOWN = ("scene", "scheme", "extension", "model", "integrator", "kernel", "support", "kernel_dim", "h", "hdx",
+         "gradp", "mu", "rho", "tol", "t_max", "c_visc", "threads")
+#: why the driver calls a state diverged, for a model that gives no reason of its own
+GROWTH_RULE = "the velocity left 1e6 times its scale or stopped being finite"
+
+
+def _options(attrs: dict) -> str:
+    """The run's parameters that `summary` shows nowhere else and that differ from the defaults of
+    its scheme ("all at their defaults" when none does)."""
+    try:
+        p = io.run_params(attrs)
+    except (KeyError, TypeError, ValueError):
+        return "? (the file's parameters cannot be read back)"
+    defaults = RunParams(scheme=p.scheme, extension=p.extension, h=p.h, hdx=p.hdx)
+    other = [f"{f.name} = {_fmt(getattr(p, f.name))}" for f in dataclasses.fields(RunParams)
+             if f.name not in SHOWN and getattr(p, f.name) != getattr(defaults, f.name)]
+    return "   ".join(other) if other else "all at their defaults"
+
+
 def summary(ds) -> str:
     """The one-screen text of `inspect` for a run Dataset (the names of docs/data.md)."""
     v = {name: _fmt(ds[name].item()) for name in io.REQUIRED if ds[name].ndim == 0}
     a = collections.defaultdict(lambda: "?", {k: _fmt(value) for k, value in ds.attrs.items()})
+    stop = f"{a['stop_reason']} after {v['steps']} steps (t = {_fmt(float(ds['t'][-1]))} s)"
+    if a["stop_reason"] == "diverged":
+        stop += f": {ds.attrs.get('diverged_reason') or GROWTH_RULE}; the file keeps the last finite state"
+    missed = ds.attrs.get("snapshot_times_missed", "")
     lines = [
-        f"run        {v['scene']} / {v['scheme']} / {v['extension']}"
-        f"   kernel {a['kernel']}   integrator {a['integrator']}",
+        f"run        {v['scene']} / {v['scheme']} / {v['extension']}   model {a['model']}"
+        f"   integrator {a['integrator']}",
+        f"kernel     {a['kernel']}, support {a['support']} h, normalised in {a['kernel_dim']}D",
         f"grid       h = {v['h']}   h/dx = {v['hdx']} (requested {a['hdx_requested']})"
         f"   dx = {a['dx']}   nodes = {ds.sizes['x2']}",
         f"physics    gradp = {a['gradp']} Pa/m   mu = {a['mu']} Pa s   rho = {a['rho']} kg/m^3",
         f"stopping   tol = {a['tol']} Pa/m   t_max = {a['t_max']} s   c_visc = {a['c_visc']}",
-        f"stop       {a['stop_reason']} after {v['steps']} steps (t = {_fmt(float(ds['t'][-1]))} s)",
+        f"options    {_options(ds.attrs)}",
+        f"stop       {stop}",
+        *([f"snapshots  not reached: {_fmt(missed)} s"] if len(np.atleast_1d(missed)) and missed != "" else []),
         f"dt         {v['dt']} s, set by {a['dt_bound']}",
         f"slip       bottom {v['slip_bottom']}   top {v['slip_top']}   mean {v['slip']} m/s",
         f"error      max {v['err_max']}   L2 {v['err_l2']} m/s",

@@ -20,11 +20,14 @@ the order of the files' size).
 """
 from __future__ import annotations
 
+import csv
 import dataclasses
 import datetime
 import errno
 import functools
+import hashlib
 import importlib.metadata
+import json
 import os
 import pathlib
 import signal
@@ -32,10 +35,12 @@ import stat
 import subprocess
 import sys
 import tempfile
+import warnings
+from fractions import Fraction
 
 import numpy as np
 
-from . import __version__
+from . import __version__, sources
 from .params import ParameterError, RunParams
 
 #: (units, long_name) of every variable and coordinate of a run file.
@@ -118,9 +123,24 @@ def contract_problem(path, variables: dict) -> None:
                                f"{'text' if text else 'a number'}, expected {'text' if not text else 'a number'})")
 
 
-#: attrs that :func:`open_runs` turns into coordinates along ``run``.
+#: attrs that :func:`selection.runs` puts on a file's Dataset as coordinates (the parameters a
+#: file does not hold as variables, its outcome and provenance)
 RUN_ATTRS = tuple(f.name for f in dataclasses.fields(RunParams) if f.name not in RUN_KEY) + (
     "hdx_requested", "dx", "stop_reason", "dt_bound", "git_commit", "git_dirty", "created")
+#: where a run of :func:`open_runs` comes from: its experiment and study (``grid`` or the report of
+#: a case) and the case's name, from the manifest of its experiment ("" for a file no pipeline made)
+ORIGIN = ("experiment", "study", "case")
+#: the outcome and provenance of a run beside its parameters: ``hdx`` is the h/dx asked for (as in
+#: RunParams and the config), ``hdx_used`` the one 1/dx = round(hdx/h) gives (the file's ``hdx``
+#: variable), ``hdx_requested`` the file's name for ``hdx``; ``nodes`` the length of ``x2``
+OUTCOME = ("hdx_used", "hdx_requested", "dx", "nodes", "stop_reason", "diverged_reason", "dt_bound",
+           "git_commit", "git_dirty", "created", "path")
+#: the fields that do not change a run's numbers (results are bitwise identical at any thread count):
+#: left out of :func:`run_key` and of :func:`other_parameters`
+NOT_IN_KEY = ("threads",)
+#: the manifest of an experiment's runs (written by the pipeline, read by :func:`open_runs`)
+MANIFEST = "manifest.csv"
+MANIFEST_COLUMNS = ("path", "experiment", "study", "case", "key")
 
 
 class RunFileError(ValueError):
@@ -223,7 +243,8 @@ def contents(result, command: str | None = None) -> tuple[dict, dict]:
                       f"h = {p.h:g}, h/dx = {p.hdx_used:g}",
              **p.as_attrs(), **provenance()}  # below: the run's own values win
     attrs.update(hdx=p.hdx_used, hdx_requested=p.hdx, dx=p.dx, gradp=result.gradp, threads=p.threads,
-                 stop_reason=result.stop_reason, dt_bound=result.dt_bound)
+                 stop_reason=result.stop_reason, dt_bound=result.dt_bound,
+                 simulation_code=sources.hashes()["sim"])
     attrs["history"] = f"{attrs['created']} {command if command else f'sphcore.run({p!r})'}"
     attrs.update(result.extra_attrs)
     return variables, {k: _attr_value(v) for k, v in attrs.items()}
@@ -320,13 +341,16 @@ def _netcdf(variables: dict, attrs: dict, path: str) -> None:
         nc.setncatts(attrs)
 
 
-def write(result, path, command: str | None = None) -> pathlib.Path:
+def write(result, path, command: str | None = None, same_run: bool = False) -> pathlib.Path:
     """Write a RunResult to `path`, atomically: a temporary file in the same folder, fsync,
     rename, so a killed run leaves no file that looks complete (and SIGTERM/SIGHUP/Ctrl-C
     leave no temporary file). Creates parent folders; raises ValueError on a NaN or a
-    full disk (the old file, if any, is kept)."""
+    full disk (the old file, if any, is kept). With `same_run` (the pipeline's keyed run paths)
+    it refuses to replace a run file of other parameters (:func:`check_replace`)."""
     variables, attrs = contents(result, command)
     check_output_path(path)
+    if same_run:
+        check_replace(path, result.params)
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     handlers = {}
@@ -390,6 +414,90 @@ def run_params(attrs: dict) -> RunParams:
             value = value.item()
         fields[f.name] = value
     return RunParams(**fields)
+
+
+def label(x: float) -> str:
+    """A number as a file-name fraction: 0.05 -> '1-20', 512/15 -> '512-15', 20 -> '20', 1.5 -> '3-2'."""
+    f = Fraction(x).limit_denominator(10 ** 6)
+    if float(f) != x:
+        f = Fraction(repr(x))
+    return str(f.numerator) if f.denominator == 1 else f"{f.numerator}-{f.denominator}"
+
+
+def _key_fields(p: RunParams) -> dict:
+    """The fields of `p` that differ from the defaults of its scheme (as `cli.argv` writes them),
+    NOT_IN_KEY aside, as JSON values; scheme, extension, h and hdx always."""
+    defaults = RunParams(scheme=p.scheme, extension=p.extension, h=p.h, hdx=p.hdx)
+    out = {}
+    for f in dataclasses.fields(RunParams):
+        value = getattr(p, f.name)
+        if f.name in NOT_IN_KEY or (value == getattr(defaults, f.name) and f.default is not dataclasses.MISSING):
+            continue
+        out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def run_key(p: RunParams) -> str:
+    """Ten hex digits of SHA-256 over every RunParams field of `p` that is not at its default (a
+    field added later at its default leaves every key as it was), NOT_IN_KEY aside: two runs
+    that differ in any parameter have different keys. Floats enter exactly (their repr)."""
+    text = json.dumps(_key_fields(p), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:10]
+
+
+def other_parameters(a: RunParams, b: RunParams) -> list[tuple]:
+    """[(field, value in a, value in b)] of the fields (NOT_IN_KEY aside) in which `a` and `b` differ."""
+    return [(f.name, getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(RunParams)
+            if f.name not in NOT_IN_KEY and getattr(a, f.name) != getattr(b, f.name)]
+
+
+def as_recorded(p: RunParams) -> RunParams:
+    """`p` as its run file records it (what :func:`stored_run` reads back): the gradient the scene
+    used (the couette scene has none), as `contents` writes it."""
+    from .scenes import from_params
+
+    gradp = from_params(p).gradp
+    return p if gradp == p.gradp else dataclasses.replace(p, gradp=gradp)
+
+
+def describe_difference(differ: list[tuple], there: str = "there", here: str = "here") -> str:
+    """'mu 0.744 there, 1 here; h ...' of :func:`other_parameters` (three fields at most)."""
+    text = "; ".join(f"{name} {a!r} {there}, {b!r} {here}" for name, a, b in differ[:3])
+    return text + ("; ..." if len(differ) > 3 else "")
+
+
+def stored_run(path) -> tuple[RunParams, dict]:
+    """(the RunParams, the attributes) a run file records; no data read. Raises RunFileError naming
+    the file when it does not open or its parameters cannot be read back."""
+    import netCDF4
+
+    try:
+        with netCDF4.Dataset(path) as nc:
+            attrs = {n: nc.getncattr(n) for n in nc.ncattrs()}
+    except Exception as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise RunFileError(f"{path}: not a readable run file ({reason})") from None
+    try:
+        return run_params(attrs), attrs
+    except (KeyError, TypeError, ValueError) as exc:
+        raise RunFileError(f"{path}: its run parameters cannot be read ({' '.join(str(exc).split())})") from None
+
+
+def check_replace(path, p: RunParams) -> None:
+    """ParameterError("out: ...") when `path` is a run file of another run than `p` (a keyed run
+    path of the pipeline must never change its content): call before any work. A file that is
+    not a readable run file may be replaced."""
+    path = pathlib.Path(path)
+    if not path.is_file():
+        return
+    try:
+        old = stored_run(path)[0]
+    except RunFileError:
+        return
+    differ = other_parameters(old, as_recorded(p))
+    if differ:
+        raise ParameterError(f"out: refusing to replace '{path}': it holds another run "
+                             f"({describe_difference(differ)})")
 
 
 def read(path):
@@ -465,68 +573,190 @@ def _item(value):
     return value if isinstance(value, str) else np.asarray(value).item()
 
 
-def _stack(scans, paths):
-    """The run-indexed scalars Dataset of `scans` (see :func:`scalars`)."""
+def _coordinates(scans, paths, origins) -> dict:
+    """{name: list along run} of every coordinate of :func:`scalars`: ORIGIN, every RunParams field
+    (``hdx`` as requested; -1 where a file has no such attribute) and OUTCOME."""
+    coords = {name: [origin[i] for origin in origins] for i, name in enumerate(ORIGIN)}
+    for f in dataclasses.fields(RunParams):
+        coords[f.name] = [_run_attr(s["attrs"], "hdx_requested" if f.name == "hdx" else f.name) for s in scans]
+    coords["hdx_used"] = [s["values"]["hdx"] for s in scans]
+    for name in ("hdx_requested", "dx", "stop_reason", "dt_bound", "git_commit", "git_dirty", "created"):
+        coords[name] = [_run_attr(s["attrs"], name) for s in scans]
+    coords["diverged_reason"] = [str(s["attrs"].get("diverged_reason", "")) for s in scans]
+    coords["nodes"] = [s["sizes"]["x2"] for s in scans]
+    coords["path"] = [str(path) for path in paths]
+    return coords
+
+
+#: units and long names of the coordinates of :func:`scalars` that the run file names otherwise
+STACKED = {"hdx": ("1", "h/dx requested"), "hdx_used": VARIABLES["hdx"]}
+
+
+def _indexed(data: dict, coords: dict):
+    """A Dataset along ``run`` whose coordinates (ORIGIN, the parameters, OUTCOME) all form its one
+    index, so that ``sel`` takes any combination of them; units and long names on the variables."""
     import xarray as xr
 
-    data = {n: ("run", np.array([s["values"].get(n, np.nan) for s in scans], dtype=float))
-            for n in SCALARS}
-    for n in ("steps", "pairs"):
-        data[n] = ("run", np.array([s["values"][n] for s in scans], dtype=np.int64))
-    coords = {n: ("run", [s["values"][n] for s in scans]) for n in RUN_KEY}
-    coords.update({n: ("run", [_run_attr(s["attrs"], n) for s in scans]) for n in RUN_ATTRS})
-    coords["path"] = ("run", [str(p) for p in paths])
-    coords["grid"] = ("run", [f"{s['values']['scheme']}_n{s['sizes']['x2']}" for s in scans])
-    ds = xr.Dataset(data, coords=coords)
-    for name in (*SCALARS, *RUN_KEY):
-        ds[name].attrs.update(units=VARIABLES[name][0], long_name=VARIABLES[name][1])
-    return ds.set_index(run=list(RUN_KEY))
+    ds = xr.Dataset(data, coords={name: ("run", np.asarray(values)) for name, values in coords.items()})
+    for name, var in ds.variables.items():
+        if name in STACKED or name in VARIABLES:
+            var.attrs.update(zip(("units", "long_name"), STACKED.get(name) or VARIABLES[name]))
+    levels = [name for name in (*ORIGIN, *(f.name for f in dataclasses.fields(RunParams)), *OUTCOME) if name in coords]
+    return ds.set_index(run=levels)
 
 
-def scalars(paths):
-    """The runs `paths` as one xarray Dataset along ``run``: every scalar variable (NaN where
-    a run has none, e.g. slip_naive of the continuous scheme), the run key (scene, scheme,
-    extension, h, hdx) as a MultiIndex, every run parameter and outcome of :data:`RUN_ATTRS`,
-    the file ``path`` and its ``grid`` as coordinates. No profile is read: see :func:`open_runs`."""
-    paths = sorted(pathlib.Path(p) for p in paths)
+def _stack(scans, paths, origins):
+    """The run-indexed scalars Dataset of `scans` (see :func:`scalars`)."""
+    data = {}
+    for name in SCALARS:
+        values = [s["values"].get(name) for s in scans]
+        if all(isinstance(v, int) for v in values):  # the counts (steps, pairs) stay integers
+            data[name] = ("run", np.array(values, dtype=np.int64))
+        else:
+            data[name] = ("run", np.array([np.nan if v is None else v for v in values], dtype=float))
+    return _indexed(data, _coordinates(scans, paths, origins))
+
+
+def scalars(paths, origins=None):
+    """The runs `paths` as one xarray Dataset along ``run``: every scalar variable (NaN where a
+    run has none, e.g. slip_naive of the continuous scheme) and, as coordinates that together
+    index ``run`` (``ds.sel`` takes any combination of them), ORIGIN (`origins`, {path: (experiment,
+    study, case)}; "" where not given), every RunParams field (``hdx`` as requested) and OUTCOME
+    (``hdx_used``, ``stop_reason``, the file ``path`` ...). A path given twice is one run. No
+    profile is read: see :func:`profiles`."""
+    paths = sorted({pathlib.Path(p) for p in paths})
     if not paths:
         raise RunFileError("no run files given")
-    return _stack([_scan(p) for p in paths], paths)
+    origins = origins or {}
+    return _stack([_scan(p) for p in paths], paths, [origins.get(p, ("", "", "")) for p in paths])
+
+
+def read_manifest(path) -> dict:
+    """{run file path: (experiment, study, case)} of an experiment's manifest (:data:`MANIFEST`,
+    paths relative to its folder). Raises RunFileError naming it when it cannot be read."""
+    path = pathlib.Path(path)
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise RunFileError(f"{path}: not a readable manifest ({exc})") from None
+    if rows and set(MANIFEST_COLUMNS) - set(rows[0]):
+        raise RunFileError(f"{path}: not a manifest of sphcore runs (columns {', '.join(MANIFEST_COLUMNS)} expected)")
+    return {path.parent / row["path"]: (row["experiment"], row["study"], row["case"]) for row in rows}
+
+
+def manifest_text(rows) -> str:
+    """The CSV text of a manifest: `rows` are (path relative to the manifest's folder, experiment,
+    study, case, key) tuples (:data:`MANIFEST_COLUMNS`)."""
+    import io as text_io
+
+    out = text_io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(MANIFEST_COLUMNS)
+    writer.writerows(sorted(rows))
+    return out.getvalue()
+
+
+def _origins(paths) -> tuple[dict, list]:
+    """({path: (experiment, study, case)} of the files a manifest lists or that no manifest
+    governs, [the files the nearest manifest above them does not list]): a manifest governs
+    the files of its folder and below."""
+    manifests, origins, stale = {}, {}, []
+
+    def nearest(folder: pathlib.Path):
+        if folder not in manifests:
+            candidate = folder / MANIFEST
+            parent = folder.parent
+            manifests[folder] = (read_manifest(candidate) if candidate.is_file() else
+                                 None if parent == folder else nearest(parent))
+        return manifests[folder]
+
+    for path in paths:
+        manifest = nearest(path.resolve().parent)
+        if manifest is None:
+            origins[path] = ("", "", "")
+        elif path.resolve() in manifest:
+            origins[path] = manifest[path.resolve()]
+        else:
+            stale.append(path)
+    return origins, stale
+
+
+class StaleRunsWarning(UserWarning):
+    """:func:`open_runs` left out run files that no config of their experiment makes any more."""
 
 
 def open_runs(folder):
-    """All ``*.nc`` run files under `folder` (recursively): :func:`scalars` of every run
-    along ``run``, selectable by coordinates (``ds.sel(scheme="eulerian", extension="ASM")``).
-    Profiles and wall series: :func:`profiles` of a selection (stacked per grid) or
-    :func:`read` of one ``path``. Raises RunFileError for an empty folder or a bad file,
-    naming it."""
+    """Every run file under `folder` (recursively, ``*.nc``): :func:`scalars` of each along ``run``,
+    with its experiment, study (``grid`` or the report of a case) and case from the manifest of
+    its experiment (:data:`MANIFEST`, in the experiment's ``runs`` folder). A file the manifest
+    does not list (a run of an earlier config, or one written there by hand) is left out, with one
+    :class:`StaleRunsWarning`; a file under no manifest (runs of the command line) is read with
+    experiment, study and case "". Profiles and wall series: :func:`profiles` of a selection, or
+    :func:`read` of one ``path``. Raises RunFileError naming a missing folder, one without run
+    files, or a bad file."""
     folder = pathlib.Path(folder)
-    paths = sorted(folder.rglob("*.nc"))
-    if not paths:
-        raise RunFileError(f"{folder}: no run files (*.nc)")
-    return scalars(paths)
+    if not folder.is_dir():
+        raise RunFileError(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")
+    origins, stale = _origins(sorted(folder.rglob("*.nc")))
+    if stale:
+        warnings.warn(f"open_runs: left out {len(stale)} run file(s) under {folder} that the manifest of their "
+                      f"experiment does not list (made by an earlier config; e.g. {stale[0]})",
+                      StaleRunsWarning, stacklevel=2)
+    if not origins:
+        raise RunFileError(f"{folder}: no run files (*.nc){' that its experiment makes' if stale else ''}")
+    return scalars(origins, origins)
+
+
+def _run_table(runs, caller: str) -> dict:
+    """{coordinate: 1-D array along run} of a selection of :func:`scalars` or :func:`open_runs` in
+    any shape (``sel`` of a full key leaves no ``run`` dimension); ValueError in one line otherwise."""
+    import xarray as xr
+
+    if not isinstance(runs, xr.Dataset):
+        raise ValueError(f"{caller}: expected runs of sphcore.open_runs or io.scalars (an xarray Dataset), "
+                         f"got {type(runs).__name__}")
+    if "path" not in runs.coords or runs["path"].dims not in ((), ("run",)):
+        raise ValueError(f"{caller}: the Dataset has no 'path' coordinate along 'run': select the runs from "
+                         "sphcore.open_runs or io.scalars")
+    n = runs.sizes.get("run", 1) if runs["path"].dims else 1
+    if n == 0:
+        raise ValueError(f"{caller}: the selection holds no run")
+    table = {}
+    for name, var in runs.coords.items():
+        if var.dims == ("run",) and name != "run":
+            table[name] = np.asarray(var.values)
+        elif var.dims == () and name != "run":
+            table[name] = np.repeat(np.asarray(var.values)[None], n)
+    return table
 
 
 def profiles(runs) -> dict:
-    """The profiles and wall series of the runs of a :func:`scalars` Dataset, one Dataset per
-    grid (``eulerian_n512``: the scheme and its number of nodes or layers): ``u, lap, u_std
-    (run, snapshot, x2)`` with the times ``t (run, snapshot)``, the wall series
-    ``u_wall, ... (run, sample)`` with ``t_wall (run, sample)``, NaN-padded to the longest
-    run of the grid only, and the run coordinates of `runs`. Memory is of the order of the
-    files' size."""
+    """The profiles and wall series of the runs of a selection of :func:`open_runs` (or
+    :func:`scalars`), one Dataset per scheme, h and h/dx (the runs that share their nodes ``x2``),
+    keyed ``"eulerian_h1-20_hdx512-15"`` (h and h/dx as in the run paths): ``u, lap, u_std (run,
+    snapshot, x2)`` with the times ``t (run, snapshot)``, the wall series ``u_wall, ... (run,
+    sample)`` with ``t_wall (run, sample)``, NaN-padded to the longest run of that key only, and
+    the coordinates of the selection (``sel`` on any of them). Takes any selection, a single run
+    (``sel`` of a full key) too; anything else is a ValueError in one line."""
+    table = _run_table(runs, "io.profiles")
+    groups = {}
+    for i, (scheme, h, hdx) in enumerate(zip(table["scheme"], table["h"], table["hdx"])):
+        groups.setdefault((str(scheme), float(h), float(hdx)), []).append(i)
     out = {}
-    grids = np.asarray(runs["grid"].values)
-    for grid in sorted(set(grids)):
-        pick = np.nonzero(grids == grid)[0]
-        sub = runs.isel(run=pick)
-        out[grid] = _profiles([_scan(pathlib.Path(p), profiles=True) for p in sub["path"].values], sub.coords)
+    for scheme, h, hdx in sorted(groups, key=lambda k: (k[0], -k[1], k[2])):
+        pick = groups[scheme, h, hdx]
+        scans = [_scan(pathlib.Path(table["path"][i]), profiles=True) for i in pick]
+        out[f"{scheme}_h{label(h)}_hdx{label(hdx)}"] = _profiles(scans, {n: v[pick] for n, v in table.items()})
     return out
 
 
 def _profiles(scans, coords):
-    """Profiles and wall series of the runs of one grid, stacked along ``run``."""
-    import xarray as xr
-
+    """Profiles and wall series of runs on the same nodes, stacked along ``run``."""
+    x2 = scans[0]["arrays"]["x2"]
+    for scan, path in zip(scans, coords["path"]):
+        if not np.array_equal(scan["arrays"]["x2"], x2):
+            raise RunFileError(f"{path}: its nodes x2 differ from those of {coords['path'][0]} (same scheme, h, h/dx)")
     n_snap = max(s["sizes"]["t"] for s in scans)
     n_wall = max(s["sizes"]["t_wall"] for s in scans)
 
@@ -544,8 +774,5 @@ def _profiles(scans, coords):
             data[name] = (("run", "snapshot", "x2"), stacked(name, n_snap))
     for name in SERIES:
         data[name] = (("run", "sample"), stacked(name, n_wall))
-    out = xr.Dataset(data, coords=coords).assign_coords(x2=scans[0]["arrays"]["x2"])
-    for name, var in out.variables.items():
-        if name in VARIABLES:
-            var.attrs.update(units=VARIABLES[name][0], long_name=VARIABLES[name][1])
-    return out
+    return _indexed(data, coords).assign_coords(x2=("x2", x2, {"units": VARIABLES["x2"][0],
+                                                             "long_name": VARIABLES["x2"][1]}))

@@ -327,6 +327,7 @@ def dt_upper_bound(p: RunParams) -> tuple[float, str]:
 #: measured with benchmarks/calibrate_estimate.py; good to a factor of about 2.
 SECONDS_PER = {
     "band": 1.1e-9,  # one band entry of an explicit Euler step of a column (euler_chunk)
+    "band_lu": 2.0e-9,  # the banded LU of the implicit and steady solves: per unknown x (half band)^2
     "pair": 1.2e-8,  # one particle pair of one evaluation (particle_loops.evaluate)
     "term": 3.0e-9,  # one lattice term of the row model (rows.lattice_sum)
     "quadrature": 2.0e-5,  # continuous build: one (near-wall row x quadrature point) ... per r^2
@@ -418,6 +419,8 @@ def estimate(p: RunParams, dt: float | None = None) -> Estimate:
         if p.stability_estimate == "spectral":
             memory += 16.0 * n * n if n <= 2500 else 8.0 * 60 * n
             build += 1e-9 * n ** 3 if n <= 2500 else 0.0
+        if p.integrator in ("implicit", "steady"):  # one banded LU (LAPACK gbtrf): n (half band)^2
+            build += SECONDS_PER["band_lu"] * n * ((width - 1) / 2) ** 2
         per_step = SECONDS_PER["band"] * n * width * (4 if p.integrator == "implicit" else 1)
         what = f"{n} unknowns x {width} band entries"
         names = ("hdx", "h") if math.log10(max(r, 1) / 60) > math.log10(max(0.05 / p.h, 1)) else ("h", "hdx")

@@ -7,9 +7,17 @@ The Snakefile and ``workflow/rules/*.smk`` only turn a :class:`Plan` into rules:
   registries), expands every sweep into RunParams and checks each of them,
   naming the config key of the first bad value (:class:`ConfigError`), before
   any job runs;
-- :attr:`Plan.runs` maps each run file to its RunParams; :attr:`Plan.jobs`
-  groups the runs into jobs, each one process (``python -m sphcore batch``)
-  writing one netCDF file per run;
+- a config names its *experiment*: every path it makes lies under
+  ``results/{experiment}/`` (:attr:`Plan.root`), and the experiment of
+  config.yaml (the paper's) is only ever written by a config that makes the
+  same runs and products;
+- :attr:`Plan.runs` maps each run file to its RunParams; the path carries a key
+  of the parameters (:func:`sphcore.io.run_key`), so two runs of other
+  parameters never share a path;
+- :func:`check_runs` finds the runs that must be made (missing, damaged, made
+  by other simulation code, holding another run), and :meth:`Plan.jobs` groups
+  those into jobs, each one process (``python -m sphcore batch``) writing one
+  netCDF file per run: a run already made is never made again;
 - :attr:`Plan.products` lists every figure, table and report with the run files
   it reads and the files it writes (`sphcore.products` makes them).
 
@@ -22,18 +30,21 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import hashlib
 import itertools
+import math
 import pathlib
 import re
 import shlex
-from fractions import Fraction
+import string
 
-from . import cli, extensions, integrators, schemes
-from .params import SCENES, ParameterError, RunParams, check_resources, parse_number
+from . import cli, extensions, integrators, io, schemes
+from .io import label
+from .params import SCENES, Estimate, ParameterError, RunParams, check_resources, parse_number
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow" / "schemas" / "config.schema.yaml"
+BASE_CONFIG = "config.yaml"  # the workflow's own config, the paper's experiment
+RESULTS = "results"  # every experiment's folder is results/{experiment}
 GRID_SCHEMES = ("continuous", "eulerian", "lagrangian")
 #: sweep keys that are not RunParams fields: plural aliases, case metadata
 ALIASES = {"extensions": "extension", "integrators": "integrator"}
@@ -44,8 +55,13 @@ HEAVY_MODELS, HEAVY_PARTICLES = ("particles", "wcsph"), 5000
 #: reports that are lists of independent cases (a table only): a disabled scheme takes its
 #: cases out; every other report compares its cases and is not made without one of its schemes
 CASE_LISTS = ("stability",)
-#: code whose edits rerun the runs, the figures and tables, the reports (the rest of sphcore/)
-POST_FILES = ("plots.py", "selection.py", "tables.py", "writing.py", "products.py", "pipeline.py")
+#: the names of experiments and cases: file names that stay in their folder
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*\Z")
+NAME_RULE = "letters, digits, '_', '-' and '.', starting with a letter or a digit"
+#: a Slurm job asks for this many times the estimated seconds of its runs, plus the margin
+#: (minutes: the process start, the imports and numba's cache loads; the estimate is good to 2x)
+RUNTIME_FACTOR, RUNTIME_MARGIN_MIN = 2.0, 5
+RUN_RULE = "runs_"  # a job's rule is named RUN_RULE + its name
 
 
 class ConfigError(ValueError):
@@ -56,7 +72,7 @@ def fail(key: str, reason: str):
     raise ConfigError(f"config error: {key}: {reason}")
 
 
-# -- numbers and labels -------------------------------------------------------------
+# -- numbers and names -----------------------------------------------------------------
 
 def number(value, key: str) -> float:
     try:
@@ -65,12 +81,31 @@ def number(value, key: str) -> float:
         raise ConfigError(f"config error: {exc}") from None
 
 
-def label(x: float) -> str:
-    """A number as a file-name fraction: 0.05 -> '1-20', 512/15 -> '512-15', 20 -> '20', 1.5 -> '3-2'."""
-    f = Fraction(x).limit_denominator(10 ** 6)
-    if float(f) != x:
-        f = Fraction(repr(x))
-    return str(f.numerator) if f.denominator == 1 else f"{f.numerator}-{f.denominator}"
+def check_name(text, key: str, what: str) -> str:
+    """`text` if it is a NAME (a file name that stays in its folder), else a ConfigError."""
+    if not isinstance(text, str) or not NAME.match(text):
+        fail(key, f"{what} {text!r} may hold only {NAME_RULE}")
+    return text
+
+
+def case_name(pattern: str, labels: dict, key: str) -> str:
+    """A case's file name: its `pattern` with each ``{field}`` replaced by the run's label of that
+    field ('{extension}_h{h}' -> 'ASM_h1-20'); the pattern and the name must be NAMEs."""
+    try:
+        parts = list(string.Formatter().parse(pattern))
+    except ValueError as exc:
+        fail(key, f"case name {pattern!r} is not a name with {{field}} placeholders ({exc})")
+    literal = "".join(text for text, *_ in parts)
+    if re.search(r"[^A-Za-z0-9_.-]", literal):
+        fail(key, f"case name {pattern!r} may hold only {NAME_RULE}, and {{field}} placeholders")
+    fields = [(field, conversion, spec) for _, field, spec, conversion in parts if field is not None]
+    for field, conversion, spec in fields:
+        if not field or conversion or spec or field not in labels:
+            what = f"{{{field}}}" if field else "{}"
+            fail(key, f"case name {pattern!r}: {what} is not a run option the case sets "
+                      f"(placeholders: {', '.join(f'{{{n}}}' for n in sorted(labels))})")
+    return check_name("".join(text + (labels[field] if field is not None else "") for text, field, _, _ in parts),
+                      key, "case name")
 
 
 # -- schema ---------------------------------------------------------------------------
@@ -101,7 +136,9 @@ def _schema_message(err) -> str:
     key = _path(err.absolute_path)
     join = (lambda name: f"{key}.{name}" if key else str(name))
     if err.validator == "required":
-        return f"{join(err.message.split(chr(39))[1])}: missing (a required key)"
+        missing = err.message.split(chr(39))[1]
+        described = err.schema.get("properties", {}).get(missing, {}).get("description")
+        return f"{join(missing)}: missing (a required key{f': {described}' if described else ''})"
     if err.validator == "additionalProperties":
         known = sorted(err.schema.get("properties", {}))
         extra = sorted(set(err.instance) - set(known))
@@ -113,6 +150,8 @@ def _schema_message(err) -> str:
         return f"{key}: {described.instance!r} is not {described.schema['description']}"
     if err.validator == "enum":
         return f"{key}: {err.instance!r} is not one of {', '.join(map(str, err.validator_value))}"
+    if err.validator == "pattern" and err.schema.get("description"):
+        return f"{key}: {err.instance!r} is not {err.schema['description']}"
     return f"{key}: {err.message}"
 
 
@@ -141,6 +180,31 @@ def validate(config: dict) -> dict:
     return config
 
 
+def canonical(value):
+    """`value` with every mapping's keys sorted: equal options in another key order compare and
+    print the same (Snakemake compares a job's params by their repr)."""
+    if isinstance(value, dict):
+        return {k: canonical(value[k]) for k in sorted(value, key=str)}
+    if isinstance(value, (list, tuple)):
+        return type(value)(canonical(v) for v in value)
+    return value
+
+
+def first_difference(a, b, key: str = "") -> str | None:
+    """The first key at which two configs differ, with both values, or None when they are equal."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for name in sorted(set(a) | set(b), key=str):
+            where = f"{key}.{name}" if key else str(name)
+            if name not in a or name not in b:
+                return f"{where} ({'absent' if name not in a else 'set'} here, "\
+                       f"{'absent' if name not in b else 'set'} in {BASE_CONFIG})"
+            found = first_difference(a[name], b[name], where)
+            if found:
+                return found
+        return None
+    return None if a == b else f"{key} ({a!r} here, {b!r} in {BASE_CONFIG})"
+
+
 # -- sweeps ---------------------------------------------------------------------------------
 
 def sweep(spec: dict, key: str) -> list[tuple[dict, dict]]:
@@ -164,17 +228,16 @@ def sweep(spec: dict, key: str) -> list[tuple[dict, dict]]:
     return out
 
 
-def params(fields: dict, physics: dict, key: str, keys: dict | None = None) -> RunParams:
-    """The RunParams of one run: config physics, then the run's own fields; a bad value (or a
-    run past this machine's memory, `params.check_resources`) becomes a ConfigError naming the
-    key: `keys` maps a field to its key where that is not `key.field` (a table's hdx)."""
+def params(fields: dict, physics: dict, key: str, keys: dict | None = None) -> tuple[RunParams, Estimate]:
+    """(the RunParams of one run, what it costs): config physics, then the run's own
+    fields; a bad value (or a run past this machine's memory, `params.check_resources`) becomes a
+    ConfigError naming the key: `keys` maps a field to its key where that is not `key.field`."""
     values = {**physics, **fields}
     if isinstance(values.get("snapshot_times"), list):
         values["snapshot_times"] = tuple(values["snapshot_times"])
     try:
         p = RunParams(**values)
-        check_resources(p)
-        return p
+        return p, check_resources(p)
     except ParameterError as exc:
         name, _, reason = str(exc).partition(":")
         where = key if name not in physics or name in fields else "physics"
@@ -186,30 +249,53 @@ def params(fields: dict, physics: dict, key: str, keys: dict | None = None) -> R
 
 # -- the plan --------------------------------------------------------------------------------
 
+@dataclasses.dataclass(frozen=True)
+class Placement:
+    """Which job a run belongs to (the same whichever runs are made with it), and what it costs."""
+
+    job: str
+    threads: int = 1
+    heavy: bool = False  # a particle run of its own: more memory and time, no Slurm group
+    kind: str = "column"  # the model kind (schemes.KINDS): which numba warm-up it waits for
+    priority: int = 0  # Snakemake starts the ready jobs of higher priority first: the long ones
+    seconds: float = 0.0  # params.estimate: at most this long (a run that converges stops sooner)
+    memory: float = 0.0  # bytes, params.estimate
+
+
 @dataclasses.dataclass
 class Job:
     """Several runs in one process: `python -m sphcore batch` writes one file per run."""
 
     name: str
+    root: str  # the experiment's folder
     runs: list = dataclasses.field(default_factory=list)  # run file paths
     threads: int = 1
-    heavy: bool = False  # a particle run of its own: more memory and time, no Slurm group
-    kind: str = "column"  # the model kind of its runs (schemes.KINDS): which warm-up it waits for
-    priority: int = 0  # Snakemake starts the ready jobs of higher priority first: the long ones
+    heavy: bool = False
+    kind: str = "column"
+    priority: int = 0
+    seconds: float = 0.0
+    memory: float = 0.0
+    remake: bool = False  # some of its runs' files exist but must be made again (see `check_runs`)
+
+    @property
+    def rule(self) -> str:
+        """Its rule's name (workflow/rules/runs.smk)."""
+        return RUN_RULE + self.name
 
     @property
     def warm(self) -> str:
         """The file its numba warm-up writes (workflow/rules/runs.smk)."""
-        return f"results/runs/numba_warmup_{self.kind}.done"
+        return f"{self.root}/runs/.numba_warmup_{self.kind}.done"
 
     @property
     def mem_mb(self) -> int:
-        return 4000 if self.heavy else 1000
+        """MB a cluster should grant: 1.5 times the largest estimate of its runs, at least 1000."""
+        return max(1000, math.ceil(1.5 * self.memory / 2 ** 20))
 
     @property
     def runtime(self) -> int:
-        """Minutes a cluster should grant the job."""
-        return 120 if self.heavy else 20
+        """Minutes a cluster should grant: RUNTIME_FACTOR times the estimated seconds, plus the margin."""
+        return math.ceil(RUNTIME_FACTOR * self.seconds / 60) + RUNTIME_MARGIN_MIN
 
     @property
     def group(self) -> str | None:
@@ -218,11 +304,16 @@ class Job:
 
     @property
     def log(self) -> str:
-        return f"results/logs/runs/{self.name}.log"
+        return f"{self.root}/logs/runs/{self.name}.log"
 
     @property
     def benchmark(self) -> str:
-        return f"results/benchmarks/runs/{self.name}.tsv"
+        return f"{self.root}/benchmarks/runs/{self.name}.tsv"
+
+    def describe(self) -> str:
+        """One line for the terminal: how many runs, on how many threads, logged where."""
+        threads = f" on {self.threads} threads" if self.threads > 1 else ""
+        return f"{self.rule}: {len(self.runs)} run{'s' if len(self.runs) != 1 else ''}{threads}, log {self.log}"
 
 
 @dataclasses.dataclass
@@ -235,10 +326,28 @@ class Product:
     outputs: dict
     options: dict
     code: tuple = ("post",)  # whose code hash reruns it
+    provenance: str = ""  # the file recording the commit and sources that made it (not committed)
 
     @property
     def caption(self) -> str:
         return f"workflow/report/{self.name}.rst"
+
+    def labels(self) -> dict:
+        """How the HTML report lists it: a figure by its number and what it draws, the others by name."""
+        if self.kind != "figure":
+            return {self.kind: self.name.replace("_", " ")}
+        panels = self.options.get("panels", [self.options])
+        extensions = [e for p in panels for e in ([p["extension"]] if "extension" in p else p.get("extensions", []))]
+        return {"figure": f"Fig. {int(self.name.removeprefix('fig')):2d}",  # ' 6' sorts before '10'
+                "scheme": ", ".join(dict.fromkeys(p["scheme"] for p in panels)),
+                "extension": ", ".join(dict.fromkeys(extensions))}
+
+    def describe(self) -> str:
+        """One line for the terminal: what it reads and writes."""
+        files = list(self.outputs.values())
+        stem = files[0].rsplit(".", 1)[0]
+        kinds = ", .".join(f.rsplit(".", 1)[1] for f in files)
+        return f"{self.name}: {len(self.inputs)} run files -> {stem}.{kinds}"
 
 
 class Plan:
@@ -246,10 +355,12 @@ class Plan:
 
     def __init__(self, config: dict):
         self.config = config = validate(config)
-        phys = dict(config["physics"])
-        self.physics = phys
+        self.experiment = check_name(config["experiment"], "experiment", "experiment name")
+        self.root = f"{RESULTS}/{self.experiment}"
+        self.physics = dict(config["physics"])
         self.runs: dict[str, RunParams] = {}
-        self.jobs: dict[str, Job] = {}
+        self.origin: dict[str, tuple[str, str]] = {}  # path -> (study, case): "grid" or the report's name
+        self.placement: dict[str, Placement] = {}
         self.products: dict[str, Product] = {}
         self._grid()
         self._figures()
@@ -260,24 +371,27 @@ class Plan:
     def enabled(self, scheme: str) -> bool:
         return scheme not in GRID_SCHEMES or bool(self.config[scheme].get("enabled", True))
 
-    def _add(self, p: RunParams, path: str, job: str, key: str, threads: int = 1, heavy: bool = False,
-             grid: bool = False) -> str:
+    def _add(self, p: RunParams, cost: Estimate, path: str, job: str, key: str, study: str, case: str = "",
+             threads: int = 1, heavy: bool = False) -> str:
         if path in self.runs and self.runs[path] != p:
             fail(key, f"{path} is asked for twice with different options")
+        if not pathlib.PurePosixPath(path).is_relative_to(f"{self.root}/runs") or ".." in path.split("/"):
+            fail(key, f"{path} would lie outside the experiment's folder {self.root}/runs")
         if path not in self.runs:
             self.runs[path] = p
+            self.origin[path] = (study, case)
             kind = schemes.get(p.scheme).model(p.model).kind
             # first the particle-kind jobs (rows, particles, wcsph: the long ones), then the grids'
             # (most products read them), then the cases'
-            priority = 2 if kind == "particles" else 1 if grid else 0
-            new = Job(re.sub(r"\W", "_", job), threads=threads, heavy=heavy, kind=kind, priority=priority)
-            self.jobs.setdefault(job, new).runs.append(path)
+            priority = 2 if kind == "particles" else 1 if study == "grid" else 0
+            self.placement[path] = Placement(re.sub(r"\W", "_", job), threads, heavy, kind, priority, cost.seconds,
+                                             cost.memory)
         return path
 
     def grid_path(self, p: RunParams) -> str:
-        """results/runs/{scene}/{scheme}/{extension}/{integrator}/h{h}_hdx{hdx}.nc"""
-        return (f"results/runs/{p.scene}/{p.scheme}/{p.extension}/{p.integrator}/"
-                f"h{label(p.h)}_hdx{label(p.hdx)}.nc")
+        """{root}/runs/grid/{scheme}/{extension}/{integrator}/h{h}_hdx{hdx}_{key}.nc"""
+        return (f"{self.root}/runs/grid/{p.scheme}/{p.extension}/{p.integrator}/"
+                f"h{label(p.h)}_hdx{label(p.hdx)}_{io.run_key(p)}.nc")
 
     def grid_runs(self, spec: dict, key: str, skip_undefined: bool = False, keys: dict | None = None) -> list[str]:
         """The run files of a sweep over the grid's options (physics, the scheme's L1 and model);
@@ -289,9 +403,9 @@ class Plan:
         for fields, _ in sweep(spec, key):
             if skip_undefined and self._undefined(fields):
                 continue
-            p = params({**extra, **fields}, self.physics, key, keys)
-            out.append(self._add(p, self.grid_path(p), f"{p.scheme}_{p.integrator}", key,
-                                 int(block.get("threads", 1)), grid=True))
+            p, cost = params({**extra, **fields}, self.physics, key, keys)
+            out.append(self._add(p, cost, self.grid_path(p), f"{p.scheme}_{p.integrator}", key, "grid",
+                                 threads=int(block.get("threads", 1))))
         return out
 
     @staticmethod
@@ -311,33 +425,49 @@ class Plan:
             self.grid[scheme] = self.grid_runs(spec, scheme, skip_undefined=True)
 
     def case_runs(self, group: str, cases: dict, defaults: dict, key: str) -> list[tuple[str, dict]]:
-        """Report cases: {name pattern: sweep}; each run is results/runs/cases/{group}/{name}.nc,
-        its name the pattern formatted with the run's labels ('{extension}_h{h}')."""
+        """Report cases: {name pattern: sweep}; each run is {root}/runs/cases/{group}/{name}_{key}.nc,
+        its name the pattern formatted with the run's labels ('{extension}_h{h}', :func:`case_name`)."""
         out = []
+        names = set()
         for pattern, spec in cases.items():
             if not self.enabled({**defaults, **spec}.get("scheme", "")):
                 continue
             for fields, labels in sweep({**defaults, **spec}, f"{key}.{pattern}"):
-                try:
-                    name = pattern.format(**labels)
-                except KeyError as exc:
-                    fail(f"{key}.{pattern}", f"the name uses {exc}, which the case does not set")
-                p = params(fields, self.physics, f"{key}.{pattern}")
-                path = f"results/runs/cases/{group}/{name}.nc"
-                if path in self.runs:
+                name = case_name(pattern, labels, f"{key}.{pattern}")
+                if name in names:
                     fail(f"{key}.{pattern}", f"two cases are named {name!r}")
+                names.add(name)
+                p, cost = params(fields, self.physics, f"{key}.{pattern}")
+                path = f"{self.root}/runs/cases/{group}/{name}_{io.run_key(p)}.nc"
                 heavy = p.model in HEAVY_MODELS and p.n_cells * p.n_cells * p.L1 > HEAVY_PARTICLES
                 # one job per (report, scheme, model); the particle models' runs take seconds, not
                 # milliseconds, so theirs are split by extension as well (both cores busy)
                 job = (f"{group}_{name}" if heavy else f"{group}_{p.scheme}_{p.model}_{p.extension}"
                        if p.model in HEAVY_MODELS else f"{group}_{p.scheme}_{p.model}")
-                self._add(p, path, job, f"{key}.{pattern}", 2 if heavy else 1, heavy)
-                out.append((path, {k: spec[k] for k in CASE_KEYS if k in spec}))
+                self._add(p, cost, path, job, f"{key}.{pattern}", group, name, 2 if heavy else 1, heavy)
+                out.append((path, {"name": name, **{k: spec[k] for k in CASE_KEYS if k in spec}}))
+        return out
+
+    def jobs(self, pending: dict | None = None) -> dict[str, Job]:
+        """The jobs that make the runs of `pending` ({run: why it must be made}, :func:`check_runs`;
+        every run of the plan by default): each run goes to the job of its placement, whichever
+        other runs are made with it; a job some of whose files exist (damaged, made by other code)
+        is marked `remake`."""
+        out: dict[str, Job] = {}
+        for path in sorted(self.runs if pending is None else pending):
+            where = self.placement[path]
+            job = out.setdefault(where.job, Job(where.job, self.root, threads=where.threads, heavy=where.heavy,
+                                                kind=where.kind, priority=where.priority))
+            job.runs.append(path)
+            job.seconds += where.seconds
+            job.memory = max(job.memory, where.memory)
+            job.remake |= pending is not None and pending[path] != MISSING
         return out
 
     # products -----------------------------------------------------------------------
     def _product(self, name, kind, inputs, outputs, options, code=("post",)):
-        self.products[name] = Product(name, kind, sorted(set(inputs)), outputs, options, code)
+        self.products[name] = Product(name, kind, sorted(set(inputs)), outputs, canonical(options), code,
+                                      f"{self.root}/provenance/{name}.json")
 
     def _figures(self):
         for name, entry in self.config["figures"].items():
@@ -353,15 +483,16 @@ class Plan:
                 runs += self.grid_runs(sel, key)
                 opts.append(self._selection_options(panel, key))
             options = {"panels": opts} if "panels" in entry else opts[0]
-            self._product(name, "figure", runs, {"pdf": f"results/figures/{name}.pdf",
-                                                 "png": f"results/figures/{name}.png"}, options)
+            self._product(name, "figure", runs, {"pdf": f"{self.root}/figures/{name}.pdf",
+                                                 "png": f"{self.root}/figures/{name}.png"}, options)
 
     def _selection_options(self, panel: dict, key: str) -> dict:
-        """A figure panel's selection as plain values (numbers parsed) plus its plot options."""
+        """A figure panel's selection as plain values (numbers parsed; a list of h or h/dx sorted:
+        it selects runs, whose order the figure sets) plus its plot options."""
         out = {}
         for k, v in panel.items():
             if k in ("h", "hdx", "t_max_plot"):
-                out[k] = [number(x, f"{key}.{k}") for x in v] if isinstance(v, list) else number(v, f"{key}.{k}")
+                out[k] = sorted(number(x, f"{key}.{k}") for x in v) if isinstance(v, list) else number(v, f"{key}.{k}")
             else:
                 out[k] = v
         return out
@@ -383,7 +514,7 @@ class Plan:
 
     def _tables(self):
         for name, entry in self.config["tables"].items():
-            outputs = {"csv": f"results/tables/{name}.csv", "md": f"results/tables/{name}.md"}
+            outputs = {"csv": f"{self.root}/tables/{name}.csv", "md": f"{self.root}/tables/{name}.md"}
             if name == "laplacian_boundary":
                 options = {"extensions_": entry["extensions"], "powers": entry["powers"],
                            "hs": [number(h, f"tables.{name}.h[{i}]") for i, h in enumerate(entry["h"])],
@@ -400,8 +531,6 @@ class Plan:
 
     def _reports(self):
         reports = self.config.get("reports") or {}
-        if not reports:
-            return
         for name, entry in reports.items():
             defaults = entry.get("defaults", {})
             if name not in CASE_LISTS and not all(self.enabled({**defaults, **spec}.get("scheme", ""))
@@ -419,11 +548,25 @@ class Plan:
         self._product("speed_vs_error", "report", runs, self._report_outputs("speed_vs_error"), {},
                       code=("post", "report"))
 
-    @staticmethod
-    def _report_outputs(name: str) -> dict:
+    def _report_outputs(self, name: str) -> dict:
         """csv + md (the table) and pdf + png (the figure); a list of cases is a table only."""
         kinds = ("csv", "md") if name in CASE_LISTS else ("csv", "md", "pdf", "png")
-        return {ext: f"results/reports/{name}.{ext}" for ext in kinds}
+        return {ext: f"{self.root}/reports/{name}.{ext}" for ext in kinds}
+
+    # the manifest: which files this config makes -------------------------------------------
+    @property
+    def manifest(self) -> str:
+        """The experiment's manifest (`sphcore.io.read_manifest`): every run file of the plan."""
+        return f"{self.root}/runs/{io.MANIFEST}"
+
+    def manifest_text(self) -> str:
+        folder = pathlib.PurePosixPath(self.manifest).parent
+        return io.manifest_text((str(pathlib.PurePosixPath(path).relative_to(folder)), self.experiment, *origin,
+                                 io.run_key(self.runs[path])) for path, origin in self.origin.items())
+
+    def same_as(self, other: "Plan") -> bool:
+        """True when both plans make the same runs and the same products from them."""
+        return self.runs == other.runs and self.products == other.products
 
     # what Snakemake needs ------------------------------------------------------------------
     def argv(self, path: str) -> str:
@@ -431,68 +574,83 @@ class Plan:
         return shlex.join(cli.argv(self.runs[path]) + [f"--out={path}"])
 
     def outputs(self) -> list[str]:
-        """Every file `snakemake all` makes: the runs and every product's outputs."""
-        return sorted(set(self.runs) | {f for pr in self.products.values() for f in pr.outputs.values()})
+        """Every file `snakemake all` makes: the runs, their manifest and every product's outputs."""
+        return sorted(set(self.runs) | {self.manifest} |
+                      {f for pr in self.products.values() for f in pr.outputs.values()})
 
     @staticmethod
     def report_outputs(product: Product, report) -> dict:
         """The product's outputs with Snakemake's `report` wrapping the one shown in the HTML
         report (the PNG, else the CSV), captioned by workflow/report/{name}.rst."""
         shown = "png" if "png" in product.outputs else "csv"
-        category = {"figure": "Figures", "table": "Tables", "report": "Reports"}[product.kind]
-        return {k: report(v, caption=f"../report/{product.name}.rst", category=category) if k == shown else v
-                for k, v in product.outputs.items()}
+        category = {"figure": "Figures of the paper", "table": "Tables", "report": "Beyond the paper"}[product.kind]
+        return {k: report(v, caption=f"../report/{product.name}.rst", category=category, labels=product.labels())
+                if k == shown else v for k, v in product.outputs.items()}
 
 
 def load(config: dict, basedir=None) -> Plan:
     """The Plan of a config; basedir (the workflow's folder) must be the checkout sphcore is
-    imported from, so that the source hashes cover the code the jobs run."""
-    if basedir is not None and pathlib.Path(basedir).resolve() != ROOT:
+    imported from, so that the source hashes cover the code the jobs run. The experiment of
+    the workflow's config.yaml is refused to a config that makes other runs or products."""
+    import yaml
+
+    base_dir = ROOT if basedir is None else pathlib.Path(basedir).resolve()
+    if base_dir != ROOT:
         raise ConfigError(f"config error: sphcore is imported from {ROOT}, not from this workflow's "
-                          f"checkout {pathlib.Path(basedir).resolve()}")
-    return Plan(config)
+                          f"checkout {base_dir}")
+    plan = Plan(config)
+    base_config = yaml.safe_load((base_dir / BASE_CONFIG).read_text())
+    if plan.experiment == base_config.get("experiment") and plan.config != validate(base_config):
+        base = Plan(base_config)
+        if not plan.same_as(base):
+            fail("experiment", f"{plan.experiment!r} is the experiment of {BASE_CONFIG}, and this config makes other "
+                               f"runs or products than it does ({first_difference(plan.config, base.config)}): "
+                               f"name its own experiment (experiment: NAME) to write {RESULTS}/NAME instead")
+    return plan
 
 
-def check_runs(plan: Plan, root=".", stream=None) -> list[str]:
-    """Move every existing run file of `plan` (under `root`) that is not a complete run file
-    (`io.check`: truncated, damaged, a variable missing) aside to NAME.nc.corrupt, with one
-    warning line each on `stream` (stderr), so that Snakemake reruns its job instead of taking
-    it as up to date. Returns the paths moved. Called by the Snakefile when it is read."""
+#: why a run must be made when it has no file
+MISSING = "missing"
+
+
+def runs_of_jobs(plan: Plan, rules) -> list[str]:
+    """The run files of the jobs whose rules (:attr:`Job.rule`) are among `rules`."""
+    return [path for path, where in plan.placement.items() if RUN_RULE + where.job in rules]
+
+
+def check_runs(plan: Plan, root=".", stream=None, code: str | None = None, paths=None) -> dict[str, str]:
+    """{run file: why it must be made} of the runs of `plan` (or of `paths` among them) under `root`
+    whose file is missing (MISSING), damaged or incomplete (`io.check`; one warning line each),
+    made by other simulation code than `code` (`sources.hashes`; the file records its own), or
+    holding another run than the plan's (a default changed). Every other run is made already and
+    is not made again. Reads no data (~2 ms a file) and changes nothing (a dry run may call it)."""
     import sys
 
-    from . import io
-
     stream = sys.stderr if stream is None else stream
-    moved = []
-    for run in plan.runs:
+    out, other_code, other_runs = {}, [], []
+    for run in plan.runs if paths is None else paths:
         path = pathlib.Path(root, run)
-        if not path.is_file():
+        if not path.exists():
+            out[run] = MISSING
             continue
         try:
             io.check(path)
+            stored, attrs = io.stored_run(path)
         except io.RunFileError as exc:
-            aside = path.with_name(path.name + ".corrupt")
-            path.replace(aside)
-            print(f"sphcore: warning: {exc}; moved to {aside.name} so that its job reruns", file=stream)
-            moved.append(run)
-    return moved
-
-
-def source_hashes() -> dict:
-    """SHA-256 (16 hex digits) of the simulation code (every sphcore module but the
-    post-processing ones), the post-processing code and the report code."""
-    root = ROOT / "sphcore"
-    files = sorted(root.rglob("*.py"))
-
-    def digest(paths):
-        h = hashlib.sha256()
-        for path in paths:
-            h.update(path.relative_to(root).as_posix().encode())
-            h.update(path.read_bytes())
-        return h.hexdigest()[:16]
-
-    post = [p for p in files if p.name in POST_FILES]
-    report = [p for p in files if p.relative_to(root).parts[0] == "reports"]
-    return {"sim": digest([p for p in files if p not in post and p not in report]), "post": digest(post),
-            "report": digest(report)}
-
+            out[run] = f"damaged ({exc})"
+            print(f"sphcore: warning: {exc}; its job makes it again", file=stream)
+            continue
+        differ = io.other_parameters(stored, io.as_recorded(plan.runs[run]))
+        if differ:
+            out[run] = f"holds another run ({io.describe_difference(differ, 'in the file', 'in the config')})"
+            other_runs.append(run)
+        elif code is not None and attrs.get("simulation_code") != code:
+            out[run] = f"made by other simulation code ({attrs.get('simulation_code', 'not recorded')})"
+            other_code.append(run)
+    if other_code:
+        print(f"sphcore: {len(other_code)} run file(s) were made by other simulation code (e.g. {other_code[0]}): "
+              "their jobs make them again", file=stream)
+    if other_runs:
+        print(f"sphcore: warning: {len(other_runs)} run file(s) hold another run than the config's (e.g. "
+              f"{other_runs[0]}: {out[other_runs[0]]}): their jobs make them again", file=stream)
+    return out

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from . import io, selection, tables, theory
+from . import io, selection, tables, theory, writing
 
 EXT_COLORS = {"U0M": "C0", "ASM": "C1", "TAK": "C2", "TAKR": "C3", "TAKC": "C4", "ADAMI": "C5"}
 EXT_MARKERS = {"U0M": "o", "ASM": "s", "TAK": "^", "TAKR": "v", "TAKC": "D", "ADAMI": "P"}
@@ -58,14 +58,13 @@ def style(rcfile=None):
 
 
 def save(fig, pdf, png, prov: dict | None = None) -> None:
-    """Write `fig` to `pdf` and `png`, stamped with the sphcore version and git commit
-    (PNG: Software/Description; PDF: Creator/Subject; no PDF creation date, so
-    the same data give the same bytes)."""
+    """Write `fig` to `pdf` and `png`, stamped with the sphcore version (`writing.stamp`; PNG:
+    Software/Description; PDF: Creator/Subject; no PDF creation date, so the same data give the
+    same bytes, whatever the commit)."""
     prov = io.provenance() if prov is None else prov
     software = f"sphcore {prov['sphcore_version']}"
-    commit = f"git {prov['git_commit']}" + (" (dirty)" if prov.get("git_dirty") == 1 else "")
-    fig.savefig(pdf, metadata={"Creator": software, "Subject": commit, "CreationDate": None})
-    fig.savefig(png, metadata={"Software": software, "Description": commit})
+    fig.savefig(pdf, metadata={"Creator": software, "Subject": writing.stamp(prov), "CreationDate": None})
+    fig.savefig(png, metadata={"Software": software, "Description": writing.stamp(prov)})
     pyplot().close(fig)
 
 

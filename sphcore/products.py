@@ -8,9 +8,11 @@ presented, :data:`REPORTS` which report module writes each report. A figure is
 from __future__ import annotations
 
 import dataclasses
+import json
+import pathlib
 from typing import Callable
 
-from . import plots, selection, tables, writing
+from . import io, plots, selection, tables, writing
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,3 +84,15 @@ def make(name: str, kind: str, inputs, outputs: dict, options: dict, rcfile=None
     else:
         with plots.style(rcfile):
             _reports()[name](inputs, outputs, options)
+
+
+def write_provenance(path, name: str, inputs, outputs: dict, code) -> None:
+    """Record what made product `name` in `path` (JSON): the sphcore version, the git commit and
+    whether the tree was dirty, the hashes of its code, when, and how many run files it read.
+    The product itself carries only the version (`writing.stamp`), so that a reproduction that
+    changes no number changes none of its bytes; this file is not committed."""
+    record = {"product": name, "outputs": sorted(outputs.values()), "inputs": len(inputs), "code": list(code),
+              **io.provenance()}
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")

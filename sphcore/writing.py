@@ -1,4 +1,4 @@
-"""Writing tables: a CSV and its Markdown twin, both stamped with the sphcore version and git commit."""
+"""Writing tables: a CSV and its Markdown twin, both stamped with the sphcore version."""
 from __future__ import annotations
 
 import math
@@ -13,10 +13,11 @@ from . import __version__, io
 # -- tables on disk ---------------------------------------------------------------------
 
 def stamp(prov: dict | None = None) -> str:
-    """'made by sphcore <version> git <commit>' from :func:`sphcore.io.provenance`."""
+    """'made by sphcore <version>' (:func:`sphcore.io.provenance`): the stamp of every product. The
+    git commit that made a product is in its provenance file (`products.write_provenance`), so that
+    a reproduction that changes no number leaves the committed products as they were."""
     prov = io.provenance() if prov is None else prov
-    dirty = " (dirty)" if prov.get("git_dirty") == 1 else ""
-    return f"made by sphcore {prov.get('sphcore_version', __version__)} git {prov.get('git_commit')}{dirty}"
+    return f"made by sphcore {prov.get('sphcore_version', __version__)}"
 
 
 def _fmt(value, spec: str = ".5g") -> str:
@@ -38,7 +39,7 @@ def to_markdown(table: pd.DataFrame, columns=None, formats: dict | None = None) 
 
 def write_table(table: pd.DataFrame, csv_path, md_path, title: str, note: str = "",
                 md_columns=None, md_formats: dict | None = None, prov: dict | None = None) -> None:
-    """Write `table` as CSV (first line ``# made by sphcore <version> git <commit>``;
+    """Write `table` as CSV (first line ``# made by sphcore <version>``;
     read back with ``pd.read_csv(path, comment="#")``) and as Markdown (the same
     stamp in an HTML comment, then `title`, the table and `note`)."""
     line = stamp(prov)

@@ -1,6 +1,8 @@
 # A tiny configuration for tests/test_workflow.py: the whole DAG (every rule,
 # every figure and table; 26 runs) in about a minute on 2 cores. Not the paper's
 # parameters on purpose (gradp, mu), so that nothing downstream may assume them.
+experiment: ci          # results/ci/
+
 physics:
   scene: poiseuille
   gradp: -4.0

@@ -319,14 +319,72 @@ def test_the_api_refuses_a_run_past_the_memory_before_any_work():
 
 
 def test_the_estimate_is_within_a_factor_of_the_cost():
-    """Calibrated on the project's machine (benchmarks/calibrate_estimate.py); shared and noisy, so
-    only a factor of 5 is asked for."""
+    """Calibrated on the project's machine (benchmarks/calibrate_estimate.py, which records the
+    ratio of every scheme x model); shared and noisy, so only a factor of 5 is asked for, of the
+    run's CPU time (the machine's load inflates its wall time)."""
+    import time
+
     p = RunParams(scheme="eulerian", extension="U0M", h=0.01, hdx=20, t_max=0.05, tol=1e-12)
+    sphcore.run(p.replace(t_max=1e-9))  # numba's cache loads: outside the timing
+    cpu = time.process_time()
     result = sphcore.run(p)
+    cpu = time.process_time() - cpu
     cost = params_module.estimate(p, result.dt)
     assert cost.steps == result.steps
-    assert 0.2 < result.wall_time_s / cost.seconds < 5, (result.wall_time_s, cost.seconds)
+    assert 0.2 < cpu / cost.seconds < 5, (cpu, cost.seconds)
     assert result.peak_memory_mb * 2 ** 20 < 3 * cost.memory
+
+
+# -- the pipeline config: every path stays in the experiment's folder, every key is checked ----------
+
+def _ci_config() -> dict:
+    import pathlib
+
+    import yaml
+
+    return yaml.safe_load((pathlib.Path(__file__).parent / "config.ci.yaml").read_text())
+
+
+def _case(name):
+    return lambda c: c["reports"]["startup"]["cases"].__setitem__(
+        name, {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6})
+
+
+#: bad configs: (id, edit of the tiny config, the key its one line names, words the line holds)
+CONFIG_CASES = [
+    ("a case name that climbs out of the folder", _case("../../../../../ESCAPED_{extension}"),
+     "reports.startup.../../../../../ESCAPED_{extension}", ["letters, digits, '_', '-' and '.'"]),
+    ("a case name with an unclosed brace", _case("x_{"), "reports.startup.x_{", ["'x_{'"]),
+    ("a case name with a slash", _case("a/{extension}"), "reports.startup.a/{extension}", ["letters, digits"]),
+    ("a case name starting with a dot", _case(".{extension}"), "reports.startup..{extension}", ["letters, digits"]),
+    ("a case name with a format spec", _case("x_{h:>99}"), "reports.startup.x_{h:>99}", ["not a run option"]),
+    ("an experiment that climbs out", lambda c: c.__setitem__("experiment", "../../x"), "experiment",
+     ["letters, digits"]),
+    ("an empty experiment name", lambda c: c.__setitem__("experiment", ""), "experiment", ["letters, digits"]),
+    ("a stability case without expect", lambda c: c["reports"]["stability"]["cases"]["plug"].pop("expect"),
+     "reports.stability.cases.plug.expect", ["missing", "converged, t_max, diverged"]),
+    ("a report sphcore does not make", lambda c: c["reports"].__setitem__(
+        "nosuch", {"cases": {"a": {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6}}}),
+     "reports.nosuch", ["unknown key", "stability"]),
+    ("a figure sphcore does not draw", lambda c: c["figures"].__setitem__(
+        "fig99", {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6}), "figures.fig99",
+     ["unknown key", "fig17"]),
+]
+
+
+@pytest.mark.parametrize("edit, key, words", [c[1:] for c in CONFIG_CASES], ids=[c[0] for c in CONFIG_CASES])
+def test_a_bad_config_is_one_line_naming_the_key(edit, key, words):
+    """Refused when the config is read (the Snakefile calls pipeline.load before any job), one line."""
+    from sphcore import pipeline
+
+    config = _ci_config()
+    edit(config)
+    with pytest.raises(pipeline.ConfigError) as info:
+        pipeline.load(config)
+    message = str(info.value)
+    assert message.startswith(f"config error: {key}: ") and "\n" not in message, message
+    for word in words:
+        assert word in message, (word, message)
 
 
 #: the distinct bad inputs of this module, table by table (the README's reliability section
@@ -341,6 +399,7 @@ CAMPAIGN = {
     "API parameters (API_CASES)": lambda: len(API_CASES),
     "API: the support wider than the channel": lambda: 1,
     "API: a run past the memory": lambda: 1,
+    "pipeline configs (CONFIG_CASES)": lambda: len(CONFIG_CASES),
 }
 
 

@@ -351,3 +351,27 @@ def test_clean_cache_removes_every_cache_folder(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert not (tmp_path / "cache/sphcore/numba").exists() and not (tmp_path / f"sphcore-numba-{os.getuid()}").exists()
     assert "removed" in proc.stdout
+
+
+def test_reading_the_workflow_changes_no_damaged_file(tmp_path, make_result):
+    """What the Snakefile does when it is read, also in a dry run (`snakemake -n`): a truncated run
+    file is reported as one to make again, and stays as it is (no renaming to .corrupt, nothing
+    written); tests/test_workflow.py checks the same through Snakemake."""
+    import io as text_io
+    import pathlib
+
+    import yaml
+
+    from sphcore import io, pipeline
+
+    plan = pipeline.load(yaml.safe_load((pathlib.Path(__file__).parent / "config.ci.yaml").read_text()))
+    run = sorted(plan.runs)[0]
+    path = tmp_path / run
+    path.parent.mkdir(parents=True)
+    io.write(make_result(), path)
+    path.write_bytes(path.read_bytes()[:3000])
+    before = {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in tmp_path.rglob("*") if p.is_file()}
+    stream = text_io.StringIO()
+    found = pipeline.check_runs(plan, tmp_path, stream, paths=[run])
+    assert found[run].startswith("damaged (") and stream.getvalue().count("\n") == 1
+    assert {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in tmp_path.rglob("*") if p.is_file()} == before

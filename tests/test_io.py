@@ -1,12 +1,14 @@
 """sphcore.io: the netCDF data contract (docs/data.md)."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import xarray as xr
 
 from sphcore import io
-from sphcore.params import ParameterError
+from sphcore.params import ParameterError, RunParams
 
 CONTRACT_COORDS = ("x2", "t", "t_wall")
 CONTRACT_DATA = ("u", "lap", "u_exact", "u_wall", "lap_wall")
@@ -140,7 +142,7 @@ def test_bad_files_raise_run_file_error(make_result, tmp_path, damage):
         assert "slip" in message
 
 
-def test_open_runs_stacks_scalars_and_keeps_profiles_per_grid(make_result, tmp_path):
+def test_open_runs_stacks_scalars_and_keeps_profiles_per_h_and_hdx(make_result, tmp_path):
     runs = [make_result(scheme="eulerian", extension="ASM", h=1 / 20, hdx=2),
             make_result(scheme="eulerian", extension="U0M", h=1 / 30, hdx=2, integrator="steady"),
             make_result(scheme="eulerian", extension="TAK", h=1 / 20, hdx=2, n_t=4, n_wall=70),
@@ -150,26 +152,111 @@ def test_open_runs_stacks_scalars_and_keeps_profiles_per_grid(make_result, tmp_p
 
     ds = io.open_runs(tmp_path)
     assert ds.sizes == {"run": 4}  # scalars only: no union of grids
-    assert list(ds.indexes["run"].names) == list(io.RUN_KEY)
+    names = list(ds.indexes["run"].names)
+    assert names[:3] == list(io.ORIGIN) and set(names) >= {f.name for f in dataclasses.fields(RunParams)}
+    assert set(ds.coords) - {"run"} == set(names)  # every coordinate is a level of the one index
+    assert set(ds.study.values) == {""}  # no manifest above these files: not made by a pipeline
     one = ds.sel(scheme="eulerian", extension="U0M")
     assert one.sizes["run"] == 1
     assert one.integrator.item() == "steady" and one.stop_reason.item() == "converged"
+    assert ds.sel(scheme="eulerian", integrator="euler", h=1 / 20).sizes["run"] == 2  # any combination
     np.testing.assert_allclose(sorted(ds.slip.values), sorted(r.slip for r in runs))
 
     grids = io.profiles(ds)
-    assert sorted(grids) == ["eulerian_n40", "eulerian_n60", "lagrangian_n80"]
-    same_grid = grids["eulerian_n40"]  # ASM and TAK at h = 1/20: 3 and 4 snapshots, 50 and 70 samples
+    assert sorted(grids) == ["eulerian_h1-20_hdx2", "eulerian_h1-30_hdx2", "lagrangian_h1-20_hdx4"]
+    same_grid = grids["eulerian_h1-20_hdx2"]  # ASM and TAK at h = 1/20: 3 and 4 snapshots, 50 and 70 samples
     assert same_grid.sizes == {"run": 2, "snapshot": 4, "x2": 40, "sample": 70}
     asm = same_grid.sel(extension="ASM")
     np.testing.assert_array_equal(asm.u.isel(run=0).values[:3], runs[0].u)
-    assert np.isnan(asm.u.isel(run=0).values[3]).all()  # padded only to the longest run of its grid
-    np.testing.assert_array_equal(grids["lagrangian_n80"].u_std.isel(run=0).values, runs[3].u_std)
+    assert np.isnan(asm.u.isel(run=0).values[3]).all()  # padded only to the longest run of its key
+    np.testing.assert_array_equal(grids["lagrangian_h1-20_hdx4"].u_std.isel(run=0).values, runs[3].u_std)
+    assert same_grid.sel(integrator="euler").sizes["run"] == 2  # the profiles take sel too
+
+
+def test_open_runs_indexes_the_requested_hdx_with_the_achieved_one_beside(make_result, tmp_path):
+    """h/dx = 512/15 = 34.133 asked for gives 1/dx = round(hdx/h) and h/dx = 34.133, 34.15 and 34.125
+    at h = 1/15, 1/20, 1/40; the index holds the requested one, so one sel finds all three."""
+    for h in (1 / 15, 1 / 20, 1 / 40):
+        io.write(make_result(h=h, hdx=512 / 15), tmp_path / f"h{round(1 / h)}.nc")
+    ds = io.open_runs(tmp_path)
+    assert ds.sel(hdx=512 / 15).sizes["run"] == 3
+    assert sorted(np.round(ds.hdx_used.values, 4)) == [34.125, 34.1333, 34.15]
+    assert (ds.hdx_requested.values == ds.hdx.values).all()
+
+
+def _experiment(tmp_path, make_result, rows):
+    """A folder as the pipeline makes it: run files and the manifest listing them (`rows`:
+    (name, study, case, result))."""
+    folder = tmp_path / "results" / "x" / "runs"
+    for name, _, _, result in rows:
+        io.write(result, folder / name)
+    (folder / io.MANIFEST).write_text(io.manifest_text((name, "x", study, case, "k") for name, study, case, _ in rows))
+    return folder
+
+
+def test_open_runs_names_the_study_and_leaves_out_files_no_config_makes(make_result, tmp_path):
+    """Two runs with the same scheme, extension, h and h/dx, one of the grid and one of a report's
+    cases: the study tells them apart and sel takes it. A file the manifest does not list (a
+    run of an earlier config) is left out with one warning; duplicate keys cannot arise (the
+    path is a coordinate of the index)."""
+    same = dict(scheme="eulerian", extension="ASM", h=1 / 20, hdx=2)
+    folder = _experiment(tmp_path, make_result, [("grid/a.nc", "grid", "", make_result(**same)),
+                                                 ("cases/couette/b.nc", "couette", "b", make_result(**same)),
+                                                 ("grid/c.nc", "grid", "", make_result(**same, model="column"))])
+    io.write(make_result(**same), folder / "grid" / "stale.nc")
+    with pytest.warns(io.StaleRunsWarning, match="left out 1 run file"):
+        ds = io.open_runs(folder)
+    assert ds.sizes["run"] == 3 and not any("stale" in p for p in ds.path.values)
+    assert ds.sel(study="grid").sizes["run"] == 2 and ds.sel(study="couette").case.item() == "b"
+    assert ds.indexes["run"].is_unique
+    with pytest.warns(io.StaleRunsWarning):  # below the manifest's folder too
+        assert io.open_runs(folder / "grid").sizes["run"] == 2
+
+
+@pytest.mark.parametrize("select", ["0-d", "one run", "full key"])
+def test_profiles_takes_any_selection(make_result, tmp_path, select):
+    for k, h in enumerate((1 / 20, 1 / 30)):
+        io.write(make_result(h=h), tmp_path / f"r{k}.nc")
+    ds = io.open_runs(tmp_path)
+    key = {name: ds[name].values[0] for name in ds.indexes["run"].names}
+    picked = {"0-d": ds.isel(run=0), "one run": ds.sel(h=1 / 20), "full key": ds.sel(**key)}[select]
+    grids = io.profiles(picked)
+    assert list(grids) == ["eulerian_h1-20_hdx2"] and grids["eulerian_h1-20_hdx2"].sizes["run"] == 1
+
+
+@pytest.mark.parametrize("bad, words", [
+    (lambda ds: "results/runs", "got str"),
+    (lambda ds: ds.drop_vars("path"), "no 'path' coordinate"),
+    (lambda ds: ds.isel(run=[]), "holds no run"),
+])
+def test_profiles_refuses_bad_input_in_one_line(make_result, tmp_path, bad, words):
+    io.write(make_result(), tmp_path / "r.nc")
+    ds = io.open_runs(tmp_path)
+    with pytest.raises(ValueError, match=words) as info:
+        io.profiles(bad(ds.reset_index("run") if "path" in words else ds))
+    assert "\n" not in str(info.value)
 
 
 def test_open_runs_empty_or_corrupt_folder(make_result, tmp_path):
     with pytest.raises(io.RunFileError, match="no run files"):
         io.open_runs(tmp_path)
+    with pytest.raises(io.RunFileError, match="no such folder"):
+        io.open_runs(tmp_path / "missing")
     io.write(make_result(), tmp_path / "good.nc")
     (tmp_path / "bad.nc").write_bytes(b"\x89HDF\r\n\x1a\n broken")
     with pytest.raises(io.RunFileError, match="bad.nc"):
         io.open_runs(tmp_path)
+
+
+def test_the_writer_refuses_a_file_of_another_run(make_result, tmp_path):
+    """A keyed run path of the pipeline (same_run) never changes its content: a file of other
+    parameters is refused before anything is written; the same run (another thread count) and a
+    file that is not a run may be replaced."""
+    path = io.write(make_result(mu=0.5), tmp_path / "run.nc")
+    with pytest.raises(ParameterError, match=r"^out: refusing to replace .*run.nc.*mu 0.5 there, 0.7 here"):
+        io.write(make_result(mu=0.7), path, same_run=True)
+    assert io.read(path).attrs["mu"] == 0.5 and [p.name for p in tmp_path.iterdir()] == ["run.nc"]
+    io.write(make_result(mu=0.5, threads=2), path, same_run=True)
+    io.write(make_result(mu=0.7), path)  # a path of one's own: replaced
+    (tmp_path / "junk.nc").write_bytes(b"junk")
+    io.write(make_result(), tmp_path / "junk.nc", same_run=True)

@@ -1,12 +1,15 @@
 """sphcore.pipeline: config -> RunParams -> run files -> jobs and products, without Snakemake."""
 import copy
+import dataclasses
+import io as text_io
+import re
 import shlex
 from pathlib import Path
 
 import pytest
 import yaml
 
-from sphcore import RunParams, cli, pipeline
+from sphcore import RunParams, cli, io, pipeline, sources
 
 ROOT = Path(__file__).resolve().parents[1]
 CI = yaml.safe_load((ROOT / "tests" / "config.ci.yaml").read_text())
@@ -44,34 +47,80 @@ def test_argv_is_the_inverse_of_the_cli(plan):
         assert RunParams(**fields) == p.replace(threads=1) and args.out == path
 
 
+def _find(plan, study=None, **fields):
+    """The one run of `plan` (of `study`, when given) whose parameters have `fields`."""
+    found = [path for path, p in plan.runs.items() if all(getattr(p, k) == v for k, v in fields.items())
+             and study in (None, plan.origin[path][0])]
+    assert len(found) == 1, (fields, found)
+    return found[0]
+
+
 def test_grid_runs_and_their_paths(plan):
     grid = plan.grid
     cont = CI["continuous"]
     # continuous TAK and TAKR have no steady state (first step only): the grid skips that combination
     n_cont = len(cont["h"]) * len(cont["hdx"]) * (len(cont["extensions"]) * len(cont["integrators"]) - 2)
     assert len(grid["continuous"]) == n_cont
-    assert "results/runs/poiseuille/continuous/ASM/steady/h1-15_hdx6.nc" in grid["continuous"]
-    p = plan.runs["results/runs/poiseuille/lagrangian/TAK/leapfrog/h1-10_hdx2.nc"]
+    path = _find(plan, scheme="continuous", extension="ASM", integrator="steady", h=1 / 15)
+    assert path in grid["continuous"] and plan.origin[path] == ("grid", "")
+    assert re.fullmatch(r"results/ci/runs/grid/continuous/ASM/steady/h1-15_hdx6_[0-9a-f]{10}\.nc", path), path
+    assert path.endswith(f"_{io.run_key(plan.runs[path])}.nc")
+    p = plan.runs[_find(plan, scheme="lagrangian", extension="TAK", h=0.1, model="rows", L1=0.2)]
     assert (p.model, p.L1, p.gradp, p.mu) == ("rows", 0.2, CI["physics"]["gradp"], CI["physics"]["mu"])
 
 
+def test_every_path_lies_in_the_experiment_folder(plan):
+    assert plan.root == "results/ci"
+    for path in plan.outputs():
+        assert path.startswith("results/ci/") and ".." not in path.split("/"), path
+    for product in plan.products.values():
+        assert product.provenance == f"results/ci/provenance/{product.name}.json"
+
+
 def test_every_run_is_in_exactly_one_job(plan):
-    in_jobs = [path for job in plan.jobs.values() for path in job.runs]
+    jobs = plan.jobs()
+    in_jobs = [path for job in jobs.values() for path in job.runs]
     assert sorted(in_jobs) == sorted(plan.runs) and len(set(in_jobs)) == len(in_jobs)
-    assert all(len(job.runs) >= 1 and job.name.isidentifier() for job in plan.jobs.values())
-    heavy = [j for j in plan.jobs.values() if j.heavy]
+    assert all(len(job.runs) >= 1 and job.name.isidentifier() for job in jobs.values())
+    heavy = [j for j in jobs.values() if j.heavy]
     assert all(len(j.runs) == 1 and j.group is None and j.threads == 2 for j in heavy)
-    big = plan.runs["results/runs/cases/stability/long_lagrangian.nc"].replace(h=1 / 60, L1=1.0)
+    big = plan.runs[_find(plan, scheme="lagrangian", extension="ASM", model="particles", tol=1e-9)].replace(
+        h=1 / 60, L1=1.0)
     assert big.n_cells ** 2 * big.L1 > pipeline.HEAVY_PARTICLES  # 14400 particles: a job of its own
+
+
+def test_a_run_goes_to_the_same_job_whatever_is_made_with_it(plan):
+    """The jobs of some runs are those runs in the jobs of the whole plan: adding or making one run
+    never moves another, and a job remakes existing files only when asked to."""
+    every = plan.jobs()
+    some = sorted(plan.runs)[::3]
+    part = plan.jobs({path: pipeline.MISSING for path in some})
+    for name, job in part.items():
+        assert set(job.runs) <= set(every[name].runs) and not job.remake
+        assert job.warm == every[name].warm and job.priority == every[name].priority
+    assert sorted(p for j in part.values() for p in j.runs) == some
+    damaged = plan.jobs({some[0]: "damaged (truncated)"})
+    assert [j.remake for j in damaged.values()] == [True]
+
+
+def test_a_job_asks_a_cluster_for_what_its_runs_are_estimated_to_cost(plan):
+    from sphcore.params import estimate
+
+    for job in plan.jobs().values():
+        seconds = sum(estimate(plan.runs[p]).seconds for p in job.runs)
+        memory = max(estimate(plan.runs[p]).memory for p in job.runs)
+        assert job.runtime == -(-pipeline.RUNTIME_FACTOR * seconds // 60) + pipeline.RUNTIME_MARGIN_MIN
+        assert job.mem_mb >= 1.5 * memory / 2 ** 20 and job.mem_mb >= 1000
 
 
 def test_cases_are_named_by_their_pattern(plan):
     stability = plan.products["stability"]
-    names = {Path(p).stem for p in stability.inputs}
+    names = {plan.origin[p][1] for p in stability.inputs}
     assert {"tak_no_bound", "plug", "long_lagrangian", "dt0.9_eulerian_ASM", "dt1.1_eulerian_TAK"} <= names
-    assert stability.options["cases"]["results/runs/cases/stability/plug.nc"] == \
-        {"expect": "converged", "measure": "wall_laplacian"}
-    p = plan.runs["results/runs/cases/startup/eulerian_ASM_h1-15.nc"]
+    plug = next(p for p in stability.inputs if plan.origin[p] == ("stability", "plug"))
+    assert stability.options["cases"][plug] == {"expect": "converged", "measure": "wall_laplacian", "name": "plug"}
+    assert re.fullmatch(r"results/ci/runs/cases/stability/plug_[0-9a-f]{10}\.nc", plug)
+    p = plan.runs[next(path for path, o in plan.origin.items() if o == ("startup", "eulerian_ASM_h1-15"))]
     assert p.scene == "poiseuille_startup" and p.snapshot_times == (0.05, 0.1)  # the report's defaults
 
 
@@ -80,19 +129,69 @@ def test_products_list_their_runs_and_outputs(plan):
     assert figures == [f"fig{n:02d}" for n in range(6, 18)]
     fig16 = plan.products["fig16"]
     assert {plan.runs[p].integrator for p in fig16.inputs} == {"euler", "steady"}  # stop rule and stationary
-    assert fig16.outputs == {"pdf": "results/figures/fig16.pdf", "png": "results/figures/fig16.png"}
+    assert fig16.outputs == {"pdf": "results/ci/figures/fig16.pdf", "png": "results/ci/figures/fig16.png"}
     assert plan.products["laplacian_boundary"].inputs == [] and "sim" in plan.products["laplacian_boundary"].code
     grid = {p for g in plan.grid.values() for p in g}
-    jittered = {p for p, r in plan.runs.items() if r.jitter > 0 and "/stability/" not in p}
+    jittered = {p for p, r in plan.runs.items() if r.jitter > 0 and plan.origin[p][0] != "stability"}
     assert jittered and set(plan.products["speed_vs_error"].inputs) == grid | jittered
-    assert set(plan.outputs()) >= set(plan.runs) | set(fig16.outputs.values())
+    assert set(plan.outputs()) >= set(plan.runs) | set(fig16.outputs.values()) | {plan.manifest}
 
 
 def test_the_full_config_plans_the_same_runs_as_before():
     """config.yaml: the 330 grid runs of before plus continuous ADAMI (18 runs: 3 h x 6 h/dx)."""
     plan = pipeline.load(FULL)
-    assert sum(len(g) for g in plan.grid.values()) == 348
-    assert 10 * len(plan.jobs) < len(plan.runs)  # many cheap runs per job (1030 runs in 100 jobs)
+    assert sum(len(g) for g in plan.grid.values()) == 348 and plan.root == "results/paper"
+    assert 10 * len(plan.jobs()) < len(plan.runs)  # many cheap runs per job (1012 runs in 32 jobs)
+
+
+def _reordered(config):
+    """`config` with every mapping's keys in reverse order and the grids' lists reversed (a figure's
+    h list too, not its extensions: they set the legend's order)."""
+    def flip(value):
+        if isinstance(value, dict):
+            return {k: flip(value[k]) for k in reversed(list(value))}
+        return value
+
+    out = flip(copy.deepcopy(config))
+    for scheme in ("continuous", "eulerian", "lagrangian"):
+        for key in ("extensions", "h", "hdx", "integrators"):
+            if key in out[scheme]:
+                out[scheme][key] = list(reversed(out[scheme][key]))
+    out["figures"]["fig07"]["h"] = list(reversed(out["figures"]["fig07"]["h"]))
+    return out
+
+
+def test_an_equal_config_in_another_order_plans_the_same(plan):
+    again = pipeline.load(yaml.safe_load(yaml.safe_dump(_reordered(CI), sort_keys=True)))
+    assert again.same_as(plan) and again.manifest_text() == plan.manifest_text()
+    assert {n: (j.runs, [again.argv(p) for p in j.runs]) for n, j in again.jobs().items()} == \
+        {n: (j.runs, [plan.argv(p) for p in j.runs]) for n, j in plan.jobs().items()}
+    assert {n: repr(p.options) for n, p in again.products.items()} == {n: repr(p.options) for n, p in plan.products.items()}
+
+
+def test_a_run_key_covers_every_parameter_but_the_threads():
+    """Changing any RunParams field (read from dataclasses.fields: a new field is covered as it
+    comes) changes the key; the threads do not; a field at its default is not in the key."""
+    base = RunParams(scheme="lagrangian", extension="ASM", h=0.1, hdx=2, model="wcsph")
+    assert io._key_fields(RunParams(scheme="eulerian", extension="ASM", h=0.05, hdx=20)) == \
+        {"scheme": "eulerian", "extension": "ASM", "h": 0.05, "hdx": 20.0}
+    for f in dataclasses.fields(RunParams):
+        value = getattr(base, f.name)
+        other = copy.copy(base)
+        required = {"scheme": "eulerian", "extension": "TAK", "h": 0.05, "hdx": 4.0}  # the defaults need them valid
+        changed = (required[f.name] if f.name in required else not value if isinstance(value, bool) else
+                   value + 1 if isinstance(value, int) else
+                   value + 0.125 if isinstance(value, float) else f"{value}_x" if isinstance(value, str) else
+                   (0.5,) if isinstance(value, tuple) else 7)
+        object.__setattr__(other, f.name, changed)  # the key reads the values, valid or not
+        assert (io.run_key(other) == io.run_key(base)) == (f.name in io.NOT_IN_KEY), f.name
+    assert io.NOT_IN_KEY == ("threads",)
+
+
+def _bad(edit):
+    bad = copy.deepcopy(CI)
+    edit(bad)
+    return bad
 
 
 def _bad(edit):
@@ -126,6 +225,9 @@ BAD = {
     "kernel_dim 2.0 in a case": (lambda c: c["reports"]["stability"]["cases"]["plug"].__setitem__("kernel_dim", 2.0),
                                  "reports.stability.cases.plug.kernel_dim"),
     "past the machine's memory": (lambda c: c["eulerian"].__setitem__("hdx", [1e6]), "eulerian.hdx"),
+    "an experiment name that climbs out": (lambda c: c.__setitem__("experiment", "../elsewhere"), "experiment"),
+    "an experiment name with a slash": (lambda c: c.__setitem__("experiment", "a/b"), "experiment"),
+    "no experiment": (lambda c: c.pop("experiment"), "experiment"),
 }
 
 
@@ -148,8 +250,32 @@ def test_the_schema_takes_its_choices_from_the_registries():
 
 
 def test_source_hashes_split_simulation_and_post_processing():
-    hashes = pipeline.source_hashes()
+    hashes = sources.hashes()
     assert set(hashes) == {"sim", "post", "report"} and len(set(hashes.values())) == 3
+
+
+def test_the_schema_knows_every_figure_and_report_and_no_other():
+    """The config names only products sphcore can make (the schema lists them, so that a typo
+    fails before any job): the same names as plots.FIGURES and products' reports."""
+    from sphcore import plots, products
+
+    sch = yaml.safe_load(pipeline.SCHEMA.read_text())
+    assert set(sch["properties"]["figures"]["properties"]) == set(plots.FIGURES)
+    assert set(sch["properties"]["reports"]["properties"]) | {"speed_vs_error"} == set(products._reports())
+
+
+def test_the_paper_experiment_takes_only_the_paper_config():
+    """A config that makes other runs or products cannot be experiment 'paper' (config.yaml's):
+    it would write over the committed results. The same config in another order can."""
+    other = copy.deepcopy(FULL)
+    other["physics"]["mu"] = 1.0
+    with pytest.raises(pipeline.ConfigError) as info:
+        pipeline.load(other)
+    message = str(info.value)
+    assert message.startswith("config error: experiment: 'paper' is the experiment of config.yaml") and \
+        "physics.mu (1.0 here, 0.744 in config.yaml)" in message and "\n" not in message, message
+    assert pipeline.load({**other, "experiment": "mu1"}).root == "results/mu1"
+    assert pipeline.load(_reordered(FULL)).root == "results/paper"
 
 
 def test_every_product_has_a_caption(plan):
@@ -158,26 +284,66 @@ def test_every_product_has_a_caption(plan):
         assert (ROOT / "workflow" / "report" / f"{name}.rst").exists(), name
 
 
-def test_check_runs_moves_damaged_run_files_aside(plan, tmp_path, make_result):
-    """A truncated run file would pass `snakemake -n all` as up to date: check_runs moves it to
-    NAME.nc.corrupt (one warning line) so that its job reruns; good files and absent ones stay."""
-    import io as io_
+def test_check_runs_finds_what_to_make_and_changes_nothing(plan, tmp_path, make_result):
+    """A missing, truncated or incomplete file, one of another run, one made by other simulation
+    code: each is a run to make, with its reason; a good file is not; nothing is moved or
+    written (a dry run calls it)."""
+    import sphcore
 
-    from sphcore import io
-
-    good, truncated, incomplete, absent = sorted(plan.runs)[:4]
-    for path in (good, truncated, incomplete):
+    good, truncated, incomplete, other, old_code, absent = (
+        _find(plan, "grid", scheme="eulerian", extension=e, h=h, integrator="euler")
+        for e, h in (("ASM", 0.1), ("ASM", 1 / 15), ("U0M", 0.1), ("U0M", 1 / 15), ("TAK", 0.1), ("TAK", 1 / 15)))
+    for path in (good, truncated, other, old_code):
         (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
-        io.write(make_result(), tmp_path / path)
+        io.write(sphcore.run(plan.runs[path] if path != other else plan.runs[path].replace(mu=2.0)), tmp_path / path)
     data = (tmp_path / truncated).read_bytes()
     (tmp_path / truncated).write_bytes(data[: len(data) // 2])
     io.to_dataset(make_result()).drop_vars("slip").to_netcdf(tmp_path / incomplete)
-    stream = io_.StringIO()
-    assert sorted(pipeline.check_runs(plan, tmp_path, stream)) == [truncated, incomplete]
+    before = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()}
+    stream = text_io.StringIO()
+    paths = [good, truncated, incomplete, other, old_code, absent]
+    code = io.stored_run(tmp_path / good)[1]["simulation_code"]
+    found = pipeline.check_runs(plan, tmp_path, stream, code=code, paths=paths)
+    assert set(found) == {truncated, incomplete, other, absent}
+    assert found[absent] == pipeline.MISSING
+    assert found[truncated].startswith("damaged (") and found[incomplete].startswith("damaged (")
+    assert found[other].startswith("holds another run (mu 2.0 in the file, 1.1 in the config")
+    assert old_code not in found  # made by this code
+    assert pipeline.check_runs(plan, tmp_path, stream, code="0" * 16, paths=[old_code])[old_code].startswith(
+        "made by other simulation code")
     lines = stream.getvalue().splitlines()
-    assert len(lines) == 2 and all(line.startswith("sphcore: warning: ") and "so that its job reruns" in line
-                                   for line in lines)
-    assert (tmp_path / good).exists() and not (tmp_path / absent).exists()
-    for path in (truncated, incomplete):
-        assert not (tmp_path / path).exists() and (tmp_path / (path + ".corrupt")).exists()
-    assert pipeline.check_runs(plan, tmp_path, stream) == []  # nothing left to move
+    assert [line.startswith("sphcore: warning: ") for line in lines[:2]] == [True, True] and len(lines) == 4, lines
+    assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()} == before  # nothing touched
+
+
+def test_the_manifest_lists_every_run_with_its_study(plan, tmp_path):
+    path = tmp_path / plan.manifest
+    path.parent.mkdir(parents=True)
+    path.write_text(plan.manifest_text())
+    listed = io.read_manifest(path)
+    assert {str(p.relative_to(tmp_path)) for p in listed} == set(plan.runs)
+    for run, (study, case) in plan.origin.items():
+        assert listed[tmp_path / run] == ("ci", study, case)
+
+
+@pytest.mark.parametrize("name, words", [
+    ("../../../../../ESCAPED_{extension}", ["letters, digits", "'../../../../../ESCAPED_{extension}'"]),
+    ("x_{", ["'x_{'", "{field} placeholders"]),
+    ("x_}", ["'x_}'"]),
+    ("{extension!r}", ["{extension}", "not a run option"]),
+    ("{h:>10}", ["{h}", "not a run option"]),
+    ("{}", ["{}", "not a run option"]),
+    ("a b_{extension}", ["letters, digits"]),
+    (".hidden_{extension}", ["letters, digits"]),
+    ("-x_{extension}", ["letters, digits"]),
+    ("x/{extension}", ["letters, digits"]),
+])
+def test_a_case_name_is_an_identifier(name, words):
+    bad = copy.deepcopy(CI)
+    bad["reports"]["startup"]["cases"][name] = {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6}
+    with pytest.raises(pipeline.ConfigError) as info:
+        pipeline.load(bad)
+    message = str(info.value)
+    assert message.startswith(f"config error: reports.startup.{name}: ") and "\n" not in message, message
+    for word in words:
+        assert word in message, (word, message)

@@ -65,9 +65,10 @@ def test_every_figure_draws_and_saves_with_metadata(runs, name, tmp_path):
         prov = {"sphcore_version": "0.1.0", "git_commit": "f00ba7", "git_dirty": 0}
         plots.save(fig, tmp_path / "f.pdf", tmp_path / "f.png", prov)
     assert (tmp_path / "f.pdf").read_bytes().startswith(b"%PDF")
-    assert b"f00ba7" in (tmp_path / "f.pdf").read_bytes()
+    assert b"made by sphcore 0.1.0" in (tmp_path / "f.pdf").read_bytes()
+    assert b"f00ba7" not in (tmp_path / "f.pdf").read_bytes()  # the commit: in the provenance file, not here
     with Image.open(tmp_path / "f.png") as png:
-        assert png.info["Description"] == "git f00ba7" and png.info["Software"] == "sphcore 0.1.0"
+        assert png.info["Description"] == "made by sphcore 0.1.0" and png.info["Software"] == "sphcore 0.1.0"
         assert png.size[0] > 300
 
 

@@ -32,17 +32,18 @@ CI_CONFIG = ROOT / "tests" / "config.ci.yaml"
 TARGETS = ["fig10", "first_step_slip"]
 BUDGET_S = 300
 # the options of this test cluster (no accounting: profiles/slurm/config.yaml explains them);
-# --cores 2: a group job runs two of its members side by side and asks for the node's 2 CPUs;
-# status checks from 2 s after a submission (the plugin then backs off by 10 s per check)
+# the profile's `cores: 2` (the node size) makes a group job run two of its members side by side
+# and ask for the node's 2 CPUs, whatever its size; status checks from 2 s after a submission
+# (the plugin then backs off by 10 s per check)
 TEST_CLUSTER = ["--slurm-status-command", "squeue", "--slurm-no-account",
                 "--slurm-init-seconds-before-status-checks", "2", "--slurm-keep-successful-logs",
                 "--default-resources", "slurm_partition=debug", "runtime=10", "mem_mb=500",
-                "--group-components", "runs=100", "products=10", "--cores", "2", "--latency-wait", "10"]
+                "--group-components", "runs=100", "products=10", "--latency-wait", "10"]
 
 
 def _snakemake(workdir: Path, *args, env=None, timeout=BUDGET_S):
     cmd = [sys.executable, "-m", "snakemake", *args, "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(workdir), "--configfile", str(CI_CONFIG)]
+           "--directory", str(workdir), "--replace-workflow-config", "--configfile", str(CI_CONFIG)]
     proc = subprocess.Popen(cmd, cwd=workdir, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, start_new_session=True)
     try:
@@ -59,8 +60,8 @@ def test_the_tiny_pipeline_runs_through_sbatch_with_runs_grouped(slurm_cluster, 
                         reason="snakemake-executor-plugin-slurm not installed (make venv)")
     plan = pipeline.load(__import__("yaml").safe_load(CI_CONFIG.read_text()))
     wanted = {p for name in TARGETS for p in plan.products[name].inputs}
-    jobs = {j.name for j in plan.jobs.values() if set(j.runs) & wanted}
-    runs = sorted({p for j in plan.jobs.values() if j.name in jobs for p in j.runs})
+    jobs = {j.name for j in plan.jobs().values() if set(j.runs) & wanted}
+    runs = sorted({p for j in plan.jobs().values() if j.name in jobs for p in j.runs})
 
     local = tmp_path / "local"
     local.mkdir()
@@ -104,5 +105,5 @@ def test_the_tiny_pipeline_runs_through_sbatch_with_runs_grouped(slurm_cluster, 
         a, b = io.read(local / path), io.read(remote / path)
         for name in ("u", "lap", "u_wall", "slip", "err_max", "steps"):
             assert np.array_equal(a[name].values, b[name].values), (path, name)
-    table = "results/tables/first_step_slip.csv"
+    table = f"{plan.root}/tables/first_step_slip.csv"
     pd.testing.assert_frame_equal(pd.read_csv(local / table, comment="#"), pd.read_csv(remote / table, comment="#"))

@@ -73,7 +73,7 @@ def test_load_runs_and_select_by_coordinates(tmp_path, make_result):
     paths = _write_runs(tmp_path, make_result)
     ds = selection.load_runs(paths[:5])  # only the files listed, not the whole folder
     assert ds.sizes["run"] == 5
-    assert list(ds.indexes["run"].names) == list(io.RUN_KEY)
+    assert set(io.RUN_KEY) <= set(ds.indexes["run"].names)  # every coordinate is a level of the index
     asm = selection.select(ds, scheme="eulerian", extension="ASM")
     assert asm.sizes["run"] == 1
     assert selection.select(ds, extension=["U0M", "ASM"], h=1 / 15).sizes["run"] == 1
@@ -173,11 +173,11 @@ def test_write_table_stamps_csv_and_markdown(tmp_path):
     prov = {"sphcore_version": "9.9", "git_commit": "abc123", "git_dirty": 0}
     writing.write_table(table, tmp_path / "t.csv", tmp_path / "t.md", "Title", "a note", prov=prov)
     csv = (tmp_path / "t.csv").read_text().splitlines()
-    assert csv[0] == "# made by sphcore 9.9 git abc123"
+    assert csv[0] == "# made by sphcore 9.9"  # the commit: in the product's provenance file, not in it
     back = pd.read_csv(tmp_path / "t.csv", comment="#")
     assert back.a.item() == pytest.approx(3.2931234)
     md = (tmp_path / "t.md").read_text()
-    assert md.startswith("<!-- made by sphcore 9.9 git abc123 -->")
+    assert md.startswith("<!-- made by sphcore 9.9 -->")
     assert "| eulerian | 3.2931 |  |" in md and "a note" in md
 
 

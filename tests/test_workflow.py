@@ -1,12 +1,17 @@
-"""The Snakemake pipeline end to end on the tiny config tests/config.ci.yaml.
+"""The Snakemake pipeline end to end on the tiny config tests/config.ci.yaml (experiment "ci").
 
 One module-scoped build runs the whole DAG (`snakemake -j2 all`) in a temporary
 working directory; the other tests inspect it, dry-run it, delete a run, kill
-it, and check the report and the linter. What the plan contains (runs, jobs,
-products, config errors) is tested without Snakemake in tests/test_pipeline.py.
+it, add an h value, reorder the config, run a second experiment beside it, and
+check the report, the README's snippets and the linter. What the plan contains
+(runs, jobs, products, config errors) is tested without Snakemake in
+tests/test_pipeline.py.
 """
+import hashlib
+import json
 import os
 import re
+import shlex
 import shutil
 import signal
 import subprocess
@@ -28,18 +33,21 @@ CI_CONFIG = ROOT / "tests" / "config.ci.yaml"
 DAG_BUDGET_S = 240  # the whole DAG on 2 cores, numba cache cold
 CFG = yaml.safe_load(CI_CONFIG.read_text())
 PLAN = pipeline.load(CFG)
+EXP = PLAN.root  # results/ci
 FIGURES = [n for n, p in PLAN.products.items() if p.kind == "figure"]
 TABLES = [n for n, p in PLAN.products.items() if p.kind == "table"]
 REPORTS = [n for n, p in PLAN.products.items() if p.kind == "report"]
 ATTRS = ("scene scheme extension kernel integrator stop_reason dt_bound h hdx hdx_requested dx gradp mu "
-         "rho tol t_max c_visc sphcore_version git_commit numba_version created history Conventions title").split()
+         "rho tol t_max c_visc sphcore_version git_commit numba_version created history Conventions title "
+         "simulation_code").split()
 
 
-def snakemake(workdir, *args, config=CI_CONFIG, snakefile=ROOT / "Snakefile", timeout=DAG_BUDGET_S):
-    """Run snakemake on `workdir` (the config last: --configfile takes several values)."""
+def snakemake(workdir, *args, config=CI_CONFIG, snakefile=ROOT / "Snakefile", timeout=DAG_BUDGET_S, replace=True):
+    """Run snakemake on `workdir` (the config last: --configfile takes several values); `replace`:
+    the config is complete in itself (--replace-workflow-config), not an override of config.yaml."""
     cmd = [sys.executable, "-m", "snakemake", *args, "--snakefile", str(snakefile), "--directory", str(workdir)]
     if config is not None:
-        cmd += ["--configfile", str(config)]
+        cmd += [*(["--replace-workflow-config"] if replace else []), "--configfile", str(config)]
     return subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=timeout)
 
 
@@ -62,13 +70,18 @@ def job_counts(output: str) -> dict:
     return counts
 
 
+def made_runs(output: str) -> set:
+    """The run files the run jobs of a dry run with --printshellcmds would write (their --out)."""
+    return set(re.findall(r"--out=(\S+?\.nc)\b", output))
+
+
 def frac_label(text) -> str:
     """'1/15' -> '1-15', 6 -> '6' (independent of sphcore.pipeline)."""
     return str(text).replace("/", "-")
 
 
 def expected_grid_runs(cfg) -> set:
-    """The grid's run files, computed from the config alone."""
+    """The grid's runs as (scheme, extension, integrator, h, hdx) labels, from the config alone."""
     runs = set()
     for scheme in ("continuous", "eulerian", "lagrangian"):
         grid = cfg[scheme]
@@ -80,9 +93,14 @@ def expected_grid_runs(cfg) -> set:
                     for integ in grid.get("integrators", ["leapfrog" if scheme == "lagrangian" else "euler"]):
                         # uncapped Takeda is singular on the continuous wall node: no steady solve
                         if not (scheme == "continuous" and ext in ("TAK", "TAKR") and integ == "steady"):
-                            runs.add(f"results/runs/{cfg['physics']['scene']}/{scheme}/{ext}/{integ}/"
-                                     f"h{frac_label(h)}_hdx{frac_label(hdx)}.nc")
+                            runs.add((scheme, ext, integ, frac_label(h), frac_label(hdx)))
     return runs
+
+
+def digests(folder: Path) -> dict:
+    """{path: (SHA-256, mtime)} of every file under `folder`."""
+    return {p: (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns) for p in folder.rglob("*")
+            if p.is_file()}
 
 
 @pytest.fixture(scope="module")
@@ -92,39 +110,61 @@ def built(tmp_path_factory):
     proc = snakemake(workdir, "all", "-j2")
     elapsed = time.perf_counter() - t0
     assert proc.returncode == 0, proc.stderr[-4000:]
-    return workdir, elapsed
+    return workdir, elapsed, _out(proc)
 
 
 def test_whole_dag_runs_within_budget(built):
-    _, elapsed = built
+    _, elapsed, _ = built
     assert elapsed < DAG_BUDGET_S, f"snakemake -j2 all took {elapsed:.0f} s"
+
+
+def test_the_terminal_shows_a_short_progress(built):
+    """One line per job (its message: how many runs, which log) and Snakemake's progress; no list of
+    files on a line (the workflow profile leaves the reasons out)."""
+    _, _, output = built
+    lines = output.splitlines()
+    assert max(map(len, lines)) < 300, max(lines, key=len)[:300]
+    assert len(lines) < 12 * (len(PLAN.jobs()) + len(PLAN.products) + 5)
+    for job in PLAN.jobs().values():
+        assert sum(job.describe() in line for line in lines) == 1, job.describe()
+    assert any(re.search(r"\d+ of \d+ steps \(\d+%\) done", line) for line in lines)
 
 
 def test_every_expected_output_exists_and_opens(built):
     from PIL import Image
 
-    workdir, _ = built
+    workdir, _, _ = built
+    stamp = re.compile(r"made by sphcore \S+")
     for name in FIGURES:
-        pdf, png = workdir / f"results/figures/{name}.pdf", workdir / f"results/figures/{name}.png"
+        pdf, png = workdir / f"{EXP}/figures/{name}.pdf", workdir / f"{EXP}/figures/{name}.png"
         assert pdf.stat().st_size > 1000 and pdf.read_bytes().startswith(b"%PDF")
-        assert re.search(rb"git [0-9a-f]{7,40}|git unknown", pdf.read_bytes())
+        assert b"made by sphcore" in pdf.read_bytes() and b"git " not in pdf.read_bytes()
         with Image.open(png) as image:
             image.load()
             assert image.size[0] > 300 and image.size[1] > 200
-            assert re.fullmatch(r"git ([0-9a-f]{40}|unknown)( \(dirty\))?", image.info["Description"])
+            assert stamp.fullmatch(image.info["Description"])
     for name in TABLES + REPORTS:
         folder = "tables" if name in TABLES else "reports"
-        csv = workdir / f"results/{folder}/{name}.csv"
-        assert csv.read_text().startswith("# made by sphcore ")
-        assert (workdir / f"results/{folder}/{name}.md").read_text().startswith("<!-- made by sphcore ")
+        csv = workdir / f"{EXP}/{folder}/{name}.csv"
+        assert stamp.fullmatch(csv.read_text().splitlines()[0].removeprefix("# "))
+        assert (workdir / f"{EXP}/{folder}/{name}.md").read_text().startswith("<!-- made by sphcore ")
         assert len(pd.read_csv(csv, comment="#")) > 0
-    made = {p.relative_to(workdir).as_posix() for p in (workdir / "results/runs").rglob("*.nc")}
-    assert {p for p in made if "/cases/" not in p} >= expected_grid_runs(CFG)
+    for product in PLAN.products.values():  # the commit that made it: beside, not in the product
+        record = json.loads((workdir / product.provenance).read_text())
+        assert record["product"] == product.name and re.fullmatch(r"[0-9a-f]{40}|unknown", record["git_commit"])
+        assert record["inputs"] == len(product.inputs)
+    made = {p.relative_to(workdir).as_posix() for p in (workdir / EXP / "runs").rglob("*.nc")}
     assert made == set(PLAN.runs)
+    ds = io.open_runs(workdir / EXP / "runs")
+    grid = ds.sel(study="grid")
+    assert {(s, e, i, frac_label(io.label(h)), frac_label(io.label(x))) for s, e, i, h, x in
+            zip(grid.scheme.values, grid.extension.values, grid.integrator.values, grid.h.values, grid.hdx.values)} \
+        == expected_grid_runs(CFG)
+    assert set(ds.experiment.values) == {"ci"} and ds.sizes["run"] == len(PLAN.runs)
 
 
 def test_every_run_file_meets_the_data_contract(built):
-    workdir, _ = built
+    workdir, _, _ = built
     for path, p in PLAN.runs.items():
         ds = io.read(workdir / path)  # raises if a name of the contract is missing
         for name, var in ds.variables.items():
@@ -135,21 +175,23 @@ def test_every_run_file_meets_the_data_contract(built):
         assert (ds.attrs["scheme"], ds.attrs["extension"], ds.attrs["integrator"]) == (p.scheme, p.extension,
                                                                                          p.integrator)
         assert ds.attrs["gradp"] == (0.0 if p.scene == "couette" else p.gradp) and ds.attrs["mu"] == p.mu
-    for job in PLAN.jobs.values():  # one log and one benchmark per job, the log listing each run's command
+        assert io.run_params(ds.attrs).replace(threads=1) == p.replace(threads=1)  # the path's key is its run
+    for job in PLAN.jobs().values():  # one log and one benchmark per job, the log listing each run's command
         log = (workdir / job.log).read_text()
         assert log.count("$ python -m sphcore run") == len(job.runs) and all(p in log for p in job.runs)
         assert (workdir / job.benchmark).exists()
 
 
 def test_report_cases_hold_and_the_stability_table_is_as_expected(built):
-    workdir, _ = built
-    table = pd.read_csv(workdir / "results/reports/stability.csv", comment="#")
+    workdir, _, _ = built
+    table = pd.read_csv(workdir / f"{EXP}/reports/stability.csv", comment="#")
     assert len(table) == len(PLAN.products["stability"].inputs)
+    assert set(table["case"]) == {PLAN.origin[p][1] for p in PLAN.products["stability"].inputs}
     assert (table["ok"] == 1).all(), table[table["ok"] == 0][["case", "outcome", "expected"]]
     assert "diverged" in set(table["outcome"]) and table["any_nan"].sum() == 0
     plug = table[table["case"] == "plug"].iloc[0]
     assert plug["measured"] == pytest.approx(plug["theory"], rel=1e-9)  # eq. (14), the 1/h^2 term
-    speed = pd.read_csv(workdir / "results/reports/speed_vs_error.csv", comment="#")
+    speed = pd.read_csv(workdir / f"{EXP}/reports/speed_vs_error.csv", comment="#")
     lattice = speed[speed.jitter == 0]
     assert len(lattice) == len(expected_grid_runs(CFG)) and (lattice.seeds == 1).all()
     seeded = speed[speed.jitter > 0]  # the claims' seeds 0, 1 (not the stability cases off the lattice)
@@ -159,8 +201,8 @@ def test_report_cases_hold_and_the_stability_table_is_as_expected(built):
 
 
 def test_slip_fits_table_one_row_per_scheme_and_extension(built):
-    workdir, _ = built
-    table = pd.read_csv(workdir / "results/tables/slip_fits.csv", comment="#")
+    workdir, _, _ = built
+    table = pd.read_csv(workdir / f"{EXP}/tables/slip_fits.csv", comment="#")
     rows = set(zip(table.scheme, table.extension))
     wanted = {(s, e) for s in CFG["tables"]["slip_fits"]["hdx"] for e in CFG["tables"]["slip_fits"]["extensions"]
               if e in CFG[s]["extensions"]} - {("continuous", "TAK")}  # TAK: first step only
@@ -172,31 +214,33 @@ def test_slip_fits_table_one_row_per_scheme_and_extension(built):
 
 
 def test_all_again_is_a_no_op(built):
-    workdir, _ = built
+    workdir, _, _ = built
     proc = snakemake(workdir, "all", "-n")
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Nothing to be done" in _out(proc) and job_counts(_out(proc)) == {}
 
 
 def test_forced_figure_dry_run_schedules_no_simulation(built):
-    workdir, _ = built
+    workdir, _, _ = built
     proc = snakemake(workdir, "-n", "-f", "fig10")
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert job_counts(_out(proc)) == {"fig10": 1}
 
 
-def test_deleting_one_run_redoes_its_job_and_what_reads_that_job(built):
-    """A run file's job also rewrites its sibling runs (same numbers), so every product that
-    reads any run of that job is redone; nothing else is."""
-    workdir, _ = built
-    victim = "results/runs/cases/convergence_map/ASM_h1-15_hdx8.nc"  # a job of 4 runs, one reader: cheap
-    job = next(j for j in PLAN.jobs.values() if victim in j.runs)
-    assert len(job.runs) > 1
-    readers = {n for n, p in PLAN.products.items() if set(p.inputs) & set(job.runs)}
-    expected = {f"runs_{job.name}": 1, "all": 1, **{n: 1 for n in readers}}
-    untouched = {p: (workdir / p).stat().st_mtime_ns for p in PLAN.runs if p not in job.runs}
+def test_deleting_one_run_makes_that_run_and_what_reads_it(built):
+    """Only the deleted run is made again (in its job, alone), then the products that read it;
+    every other run file stays as it was."""
+    workdir, _, _ = built
+    victim = next(p for p, o in PLAN.origin.items() if o == ("convergence_map", "ASM_h1-15_hdx8"))
+    job = PLAN.placement[victim].job
+    assert len(PLAN.jobs()[job].runs) > 1  # it has siblings, which must not be made again
+    readers = {n for n, p in PLAN.products.items() if victim in p.inputs}
+    assert readers == {"convergence_map"}
+    expected = {f"runs_{job}": 1, "all": 1, **{n: 1 for n in readers}}
+    untouched = {p: (workdir / p).stat().st_mtime_ns for p in PLAN.runs if p != victim}
     (workdir / victim).unlink()
-    assert job_counts(_out(snakemake(workdir, "all", "-n"))) == expected
+    dry = snakemake(workdir, "all", "-n", "-p")
+    assert job_counts(_out(dry)) == expected and made_runs(_out(dry)) == {victim}
     proc = snakemake(workdir, "all", "-j2")
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert (workdir / victim).exists() and job_counts(_out(proc)) == expected
@@ -204,23 +248,198 @@ def test_deleting_one_run_redoes_its_job_and_what_reads_that_job(built):
     assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))
 
 
+def _config(tmp_path, cfg, name="edited.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_adding_an_h_makes_only_the_new_runs_and_what_reads_them(built, tmp_path):
+    """One more h in the continuous grid: its six runs (U0M, ASM, TAK, TAKR by euler; U0M, ASM by
+    steady) in the two jobs of those integrators, the three products that read the grid at every
+    h, the manifest; no other run, and not the figures of fixed h lists. Reverting remakes no run:
+    the products that read the extra runs are drawn again without them."""
+    workdir, _, _ = built
+    more = yaml.safe_load(CI_CONFIG.read_text())
+    more["continuous"]["h"] = more["continuous"]["h"] + ["1/12"]  # a list of its own (the YAML anchor is shared)
+    plan = pipeline.load(more)
+    new = set(plan.runs) - set(PLAN.runs)
+    assert len(new) == 6 and {plan.runs[p].h for p in new} == {1 / 12} and set(PLAN.runs) < set(plan.runs)
+    readers = {n for n, p in plan.products.items() if set(p.inputs) & new}
+    assert readers == {"speed_vs_error", "first_step_slip", "slip_fits"}
+    expected = {"runs_continuous_euler": 1, "runs_continuous_steady": 1, "manifest": 1, "all": 1,
+                **{n: 1 for n in readers}}
+    config = _config(tmp_path, more)
+    dry = snakemake(workdir, "all", "-n", "-p", config=config)
+    assert job_counts(_out(dry)) == expected and made_runs(_out(dry)) == new, _out(dry)[-3000:]
+    before = {p: (workdir / p).stat().st_mtime_ns for p in PLAN.runs}
+    done = snakemake(workdir, "all", "-j2", config=config)
+    assert done.returncode == 0 and job_counts(_out(done)) == expected, _out(done)[-3000:]
+    assert {p: (workdir / p).stat().st_mtime_ns for p in PLAN.runs} == before
+    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n", config=config))
+    back = snakemake(workdir, "all", "-n", "-p")
+    assert job_counts(_out(back)) == {"manifest": 1, "all": 1, **{n: 1 for n in readers}} and not made_runs(_out(back))
+    assert snakemake(workdir, "all", "-j2").returncode == 0
+    with pytest.warns(io.StaleRunsWarning, match="left out 6 run file"):  # the extra runs: kept, not read
+        assert io.open_runs(workdir / EXP / "runs").sizes["run"] == len(PLAN.runs)
+
+
+def test_an_equal_config_in_another_order_reruns_nothing(built, tmp_path):
+    """The same config dumped with sorted keys, its mappings reversed and the grids' lists
+    reversed: the same runs (their paths are keys of their parameters), jobs and options."""
+    workdir, _, _ = built
+
+    def flip(value):
+        return {k: flip(value[k]) for k in reversed(list(value))} if isinstance(value, dict) else value
+
+    cfg = flip(yaml.safe_load(CI_CONFIG.read_text()))
+    for scheme in ("continuous", "eulerian", "lagrangian"):
+        for key in ("extensions", "h", "hdx", "integrators"):
+            if key in cfg[scheme]:
+                cfg[scheme][key] = list(reversed(cfg[scheme][key]))
+    config = tmp_path / "sorted.yaml"
+    config.write_text(yaml.safe_dump(cfg, sort_keys=True))
+    assert config.read_text() != CI_CONFIG.read_text()
+    proc = snakemake(workdir, "all", "-n", config=config)
+    assert proc.returncode == 0 and "Nothing to be done" in _out(proc) and job_counts(_out(proc)) == {}, \
+        _out(proc)[-3000:]
+
+
+def test_a_second_experiment_leaves_the_first_and_the_committed_results_untouched(built, tmp_path):
+    """Another config beside the first (another mu, no lagrangian runs, one report) in the same
+    working directory, with a copy of the paper's committed results there too: it writes only its
+    own folder; every file of the others keeps its bytes and its time."""
+    workdir, _, _ = built
+    shutil.copytree(ROOT / "results" / "paper", workdir / "results" / "paper", dirs_exist_ok=True)
+    second = yaml.safe_load(CI_CONFIG.read_text())
+    second.update(experiment="ci_mu", reports={"couette": second["reports"]["couette"]})
+    second["physics"]["mu"] = 1.3
+    second["lagrangian"]["enabled"] = False
+    before = {name: digests(workdir / "results" / name) for name in ("ci", "paper")}
+    proc = snakemake(workdir, "all", "-j2", config=_config(tmp_path, second))
+    assert proc.returncode == 0, _out(proc)[-3000:]
+    plan = pipeline.load(second)
+    assert plan.root == "results/ci_mu" and all((workdir / p).exists() for p in plan.outputs())
+    assert {name: digests(workdir / "results" / name) for name in ("ci", "paper")} == before
+    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))  # the first is still complete
+    both = io.open_runs(workdir / "results")
+    assert set(both.experiment.values) == {"ci", "ci_mu"} and both.indexes["run"].is_unique
+    assert set(both.sel(experiment="ci_mu").mu.values) == {1.3}
+
+
+def test_a_partial_config_without_a_name_of_its_own_is_refused(tmp_path):
+    """A partial config that changes a value but keeps config.yaml's experiment would write over the
+    paper's results: refused before any job, in one line naming the first difference."""
+    unnamed = tmp_path / "unnamed.yaml"
+    unnamed.write_text("physics:\n  mu: 1.0\n")
+    proc = snakemake(tmp_path, "all", "-n", config=unnamed, replace=False, timeout=300)
+    assert proc.returncode != 0 and "Traceback" not in _out(proc)
+    assert "config error: experiment: 'paper' is the experiment of config.yaml" in _out(proc) and \
+        "physics.mu (1.0 here, 0.744 in config.yaml)" in _out(proc), _out(proc)[-2000:]
+    assert not (tmp_path / "results").exists()
+
+
+def readme_blocks() -> list:
+    """(language, code) of every fenced block of the README, in order."""
+    return re.findall(r"^```(\w+)\n(.*?)^```$", (ROOT / "README.md").read_text(), flags=re.S | re.M)
+
+
+def _shell(line: str, cwd: Path, **extra) -> subprocess.CompletedProcess:
+    """One README shell line, with this test's Python for .venv/bin/python and .venv/bin/snakemake."""
+    words = shlex.split(line.split("#")[0])
+    if words[0] == ".venv/bin/snakemake":
+        words = [sys.executable, "-m", "snakemake", *words[1:], "--snakefile", str(ROOT / "Snakefile")]
+    elif words[0] == ".venv/bin/python":
+        words = [sys.executable, *words[1:]]
+    return subprocess.run(words, cwd=cwd, capture_output=True, text=True, timeout=600, **extra)
+
+
+def test_every_readme_snippet_runs_and_selects_what_it_says(built, tmp_path):
+    """The README's fenced blocks, in order: the command line, the Python API, reading all runs
+    (on this config's runs: results/ci, h/dx 6 for 512/15), an experiment of one's own (its dry
+    run, from another working directory) and the reproduction check (in a git repository of the
+    committed tables, with one number changed)."""
+    import warnings
+
+    workdir, _, _ = built
+    blocks = readme_blocks()
+    assert [lang for lang, _ in blocks] == ["sh", "python", "python", "yaml", "sh", "sh"]
+    cli, api, runs, config, explore, reproduce = (code for _, code in blocks)
+
+    for line in cli.splitlines():
+        proc = _shell(line, tmp_path)
+        assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("run        poiseuille / continuous / ASM   model column")
+    here = os.getcwd()
+    try:
+        os.chdir(tmp_path)
+        exec(api, {})
+    finally:
+        os.chdir(here)
+    assert (io.read(tmp_path / "my_runs/y.nc").slip == io.read(tmp_path / "my_runs/x.nc").slip).all()
+
+    names = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", io.StaleRunsWarning)  # the runs of an h added and taken back above
+        exec(runs.replace('"results/paper/runs"', repr(str(workdir / EXP / "runs"))).replace("512/15", "6"), names)
+    grid = {p for p in PLAN.runs if PLAN.origin[p][0] == "grid" and PLAN.runs[p].scheme == "eulerian"
+            and PLAN.runs[p].extension == "ASM"}
+    assert {str(Path(p).relative_to(workdir)) for p in names["grid"].path.values} == grid
+    euler = names["euler"]
+    assert sorted(euler.h.values) == sorted(pipeline.number(h, "h") for h in CFG["eulerian"]["h"])  # one per h
+    assert set(euler.integrator.values) == {"euler"} and set(euler.hdx.values) == {6.0}
+    assert set(names["profiles"]) == {f"eulerian_h{io.label(h)}_hdx6" for h in euler.h.values}
+    assert all(g.sizes["run"] == 1 and g.u.ndim == 3 for g in names["profiles"].values())
+    assert names["one"].attrs["scheme"] == "eulerian" and names["one"].attrs["integrator"] == "euler"
+
+    (tmp_path / "my.yaml").write_text(config)
+    dry, real = explore.strip().splitlines()
+    assert shlex.split(real.split("#")[0]) == [w.replace("-n", "-j2") for w in shlex.split(dry.split("#")[0])]
+    proc = _shell(dry + " -p", tmp_path)  # the whole paper at mu = 1: its dry run, not the 1012 runs
+    assert proc.returncode == 0, _out(proc)[-3000:]
+    made = made_runs(_out(proc))
+    paper = pipeline.load(yaml.safe_load((ROOT / "config.yaml").read_text()))
+    assert len(made) == len(paper.runs) and all(p.startswith("results/mu1/runs/") for p in made)
+    assert {pipeline.load({**paper.config, "experiment": "mu1", "physics": {**paper.physics, "mu": 1.0}}).runs[p].mu
+            for p in made} == {1.0}
+
+    repo = tmp_path / "repo"
+    shutil.copytree(ROOT / "results" / "paper", repo / "results" / "paper",
+                    ignore=lambda folder, names: [n for n in names if n.endswith((".png", ".pdf"))])
+    env = {**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+           "GIT_COMMITTER_EMAIL": "t@t"}
+    for args in (["init", "-q"], ["add", "."], ["commit", "-qm", "results"]):
+        subprocess.run(["git", *args], cwd=repo, check=True, env=env)
+    (status_line, diff_line) = reproduce.strip().splitlines()
+    diff_line = diff_line.replace("tools/diff_results.py", str(ROOT / "tools" / "diff_results.py"))
+    assert _shell(status_line, repo).stdout == "" and _shell(diff_line, repo).returncode == 0
+    table = repo / "results/paper/tables/slip_fits.csv"
+    text = table.read_text().splitlines()
+    head, row = text[1].split(","), text[2].split(",")
+    row[head.index("a")] = repr(float(row[head.index("a")]) * (1 + 1e-6))
+    table.write_text("\n".join(text[:2] + [",".join(row)] + text[3:]) + "\n")
+    assert _shell(status_line, repo).stdout.strip() == "M results/paper/tables/slip_fits.csv"
+    proc = _shell(diff_line, repo)
+    assert proc.returncode == 1 and "tables/slip_fits.csv.a: 1 values differ" in proc.stdout, proc.stdout
+
+
 def test_killed_pipeline_completes_with_rerun_incomplete(built):
     """SIGKILL the whole snakemake process group while a run is in flight: no run file is left
     half-written, and `snakemake --unlock; snakemake all --rerun-incomplete` then completes."""
-    workdir, _ = built
+    workdir, _, _ = built
     # the seconds-long particle job of the claims report (4 runs, two readers), killed while in flight
-    job = next(j for j in PLAN.jobs.values() if j.name == "lagrangian_claims_lagrangian_particles_U0M")
+    job = PLAN.jobs()["lagrangian_claims_lagrangian_particles_U0M"]
     victims = [workdir / p for p in job.runs]
     for path in victims:
         path.unlink()
     cmd = [sys.executable, "-m", "snakemake", "all", "-j1", "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(workdir), "--configfile", str(CI_CONFIG)]
+           "--directory", str(workdir), "--replace-workflow-config", "--configfile", str(CI_CONFIG)]
     proc = subprocess.Popen(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
     deadline = time.time() + 120
     try:
         for line in proc.stdout:  # wait until a run job has started
-            if f"rule runs_{job.name}" in line or time.time() > deadline:
+            if job.describe() in line or time.time() > deadline:
                 break
         while not any(p.exists() for p in victims) and time.time() < deadline:
             time.sleep(0.005)  # kill as soon as its first run file is written, the others still to come
@@ -240,41 +459,46 @@ def test_killed_pipeline_completes_with_rerun_incomplete(built):
 
 
 def test_a_truncated_run_file_is_not_taken_as_up_to_date(built):
-    """Reading the workflow moves a damaged run file aside (NAME.nc.corrupt, one warning), so
-    `snakemake -n all` schedules its job; `all` then makes it again."""
-    workdir, _ = built
-    victim = workdir / "results/runs/cases/couette/continuous_U0M_h1-10.nc"  # one reader: cheap to redo
+    """A damaged run file: `snakemake -n all` names it (one warning) and schedules its job and
+    what reads it, and changes nothing (the file stays as it is); `all` then makes it again."""
+    workdir, _, _ = built
+    run = next(p for p, o in PLAN.origin.items() if o == ("couette", "continuous_U0M_h1-10"))  # one reader
+    victim = workdir / run
     data = victim.read_bytes()
     victim.write_bytes(data[: len(data) // 2])
-    dry = snakemake(workdir, "all", "-n")
-    assert dry.returncode == 0 and "sphcore: warning:" in _out(dry) and "so that its job reruns" in _out(dry)
-    job = next(j for j in PLAN.jobs.values() if str(victim.relative_to(workdir)) in j.runs)
-    assert job_counts(_out(dry)).get(f"runs_{job.name}") == 1
-    assert not victim.exists() and victim.with_name(victim.name + ".corrupt").exists()
+    before = digests(workdir / EXP)
+    dry = snakemake(workdir, "all", "-n", "-p")
+    assert dry.returncode == 0 and "sphcore: warning:" in _out(dry) and "its job makes it again" in _out(dry)
+    job = PLAN.placement[run].job
+    assert job_counts(_out(dry)) == {f"runs_{job}": 1, "remake": 1, "couette": 1, "all": 1}
+    assert made_runs(_out(dry)) == {run}
+    assert digests(workdir / EXP) == before  # a dry run changes nothing: no file renamed or written
     done = snakemake(workdir, "all", "-j2")
     assert done.returncode == 0, done.stderr[-2000:]
     io.read(victim)
+    assert not list((workdir / EXP).rglob("*.corrupt")) and not (workdir / EXP / "runs/.remake").exists() or \
+        not list((workdir / EXP / "runs/.remake").iterdir())
     assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))
 
 
 def test_ctrl_c_in_snakemake_leaves_no_temporary_file(built):
     """SIGINT to the whole process group, as a terminal's Ctrl-C: every run job stops, and no
     run file is half-written nor any .NAME.nc.RANDOM.tmp left behind."""
-    workdir, _ = built
+    workdir, _, _ = built
     # the claims report's lagrangian jobs: seven run jobs, two readers
-    victims = sorted(workdir / p for j in PLAN.jobs.values() if j.name.startswith("lagrangian_claims_lagrangian")
+    victims = sorted(workdir / p for j in PLAN.jobs().values() if j.name.startswith("lagrangian_claims_lagrangian")
                      for p in j.runs)
     for path in victims:
         path.unlink()
     cmd = [sys.executable, "-m", "snakemake", "all", "-j2", "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(workdir), "--configfile", str(CI_CONFIG)]
+           "--directory", str(workdir), "--replace-workflow-config", "--configfile", str(CI_CONFIG)]
     proc = subprocess.Popen(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True,  # SIGINT at its default, as under a terminal
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     try:
         for line in proc.stdout:
-            if re.search(r"rule runs_lagrangian_claims", line) or time.time() > deadline:
+            if re.search(r"runs_lagrangian_claims_lagrangian\w*: \d+ run", line) or time.time() > deadline:
                 break
         time.sleep(1.0)
         os.killpg(proc.pid, signal.SIGINT)
@@ -283,7 +507,7 @@ def test_ctrl_c_in_snakemake_leaves_no_temporary_file(built):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=30)
-    assert not list((workdir / "results").rglob("*.tmp")), list((workdir / "results").rglob("*.tmp"))
+    assert not list((workdir / EXP).rglob("*.tmp")), list((workdir / EXP).rglob("*.tmp"))
     for path in victims:
         if path.exists():
             io.read(path)
@@ -295,7 +519,7 @@ def test_ctrl_c_in_snakemake_leaves_no_temporary_file(built):
 
 def test_editing_plot_code_reruns_products_not_simulations(built, tmp_path):
     """A copy of the workflow with a changed plots.py, then a changed theory.py (simulation code)."""
-    workdir, _ = built
+    workdir, _, _ = built
     clone = tmp_path / "clone"
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     clone.mkdir()
@@ -311,7 +535,7 @@ def test_editing_plot_code_reruns_products_not_simulations(built, tmp_path):
     with open(clone / "sphcore" / "theory.py", "a") as f:
         f.write("\n# an edit to the simulation code\n")
     counts = job_counts(_out(snakemake(workdir, "all", "-n", snakefile=clone / "Snakefile")))
-    assert sum(n for rule, n in counts.items() if rule.startswith("runs_")) == len(PLAN.jobs)
+    assert sum(n for rule, n in counts.items() if rule.startswith("runs_")) == len(PLAN.jobs())
 
 
 def test_disabled_lagrangian_schedules_no_lagrangian_run(tmp_path):
@@ -329,17 +553,24 @@ def test_disabled_lagrangian_schedules_no_lagrangian_run(tmp_path):
     assert "/lagrangian/" not in _out(proc) and "runs_lagrangian" not in _out(proc)
 
 
-def test_report_puts_every_figure_with_its_caption_in_one_html_file(built):
-    workdir, _ = built
-    report = workdir / "results/report.html"
+def test_the_report_has_every_figure_and_no_rst_error(built):
+    """`snakemake --report`: one HTML file with every figure and its caption, no docutils system
+    message (a caption's |u - u*| read as a substitution), and a front page on the paper's
+    question, with the job graph on a page of its own (the landing page shows the metadata)."""
+    workdir, _, _ = built
+    report = workdir / f"{EXP}/report.html"
     proc = snakemake(workdir, "--report", str(report))
     assert proc.returncode == 0, proc.stderr[-2000:]
+    assert not re.search(r"ERROR/\d|WARNING/\d|SEVERE/\d|Docutils System Messages|system-message",
+                         _out(proc) + report.read_text(errors="replace")), _out(proc)[-3000:]
     html = report.read_text(errors="replace")
     assert report.stat().st_size > 100_000
     for name in FIGURES:
         assert f"{name}.png" in html
-    for phrase in ("eq. (10)", "eq. (32)", "Fig. 17"):
-        assert phrase in html
+    for phrase in ("eq. (10)", "eq. (32)", "Fig. 17", "no-slip", "h/dx"):
+        assert phrase in html, phrase
+    metadata = re.search(r"var metadata = (\{.*?\});", html)
+    assert metadata and json.loads(metadata.group(1)), "no landing-page metadata: the job graph would fill it"
 
 
 def test_lint_passes():
@@ -352,6 +583,8 @@ def test_lint_passes():
 @pytest.mark.parametrize("edit, key", [
     (lambda c: c["continuous"]["h"].__setitem__(0, -1), "continuous.h[0]"),
     (lambda c: c["reports"]["stability"]["cases"]["plug"].__setitem__("tol", -1), "reports.stability.plug.tol"),
+    (lambda c: c["reports"]["startup"]["cases"].__setitem__("x_{", {"scheme": "eulerian", "extension": "ASM",
+                                                                      "h": "1/10", "hdx": 6}), "reports.startup.x_{"),
 ])
 def test_bad_config_fails_before_any_job_naming_the_key(edit, key, tmp_path):
     bad = yaml.safe_load(CI_CONFIG.read_text())
@@ -359,14 +592,20 @@ def test_bad_config_fails_before_any_job_naming_the_key(edit, key, tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(bad))
     proc = snakemake(tmp_path, "all", "-j2", config=path, timeout=120)
-    assert proc.returncode != 0
+    assert proc.returncode != 0 and "Traceback" not in _out(proc)
     assert f"config error: {key}" in _out(proc), _out(proc)[-2000:]
     assert not (tmp_path / "results").exists()  # no job ran
 
 
+
+
 def test_conda_env_pins_are_the_requirements():
+    """`--sdm conda` runs every rule in workflow/envs/sphcore.yaml (the Snakefile then calls its
+    python): the same direct pins as requirements.txt."""
     env = yaml.safe_load((ROOT / "workflow/envs/sphcore.yaml").read_text())
     pins = next(d["pip"] for d in env["dependencies"] if isinstance(d, dict))
     reqs = [line.strip() for line in (ROOT / "requirements.txt").read_text().splitlines()
             if line.strip() and not line.startswith("#")]
     assert sorted(pins) == sorted(reqs)
+    rules = "".join(p.read_text() for p in (ROOT / "workflow/rules").glob("*.smk"))
+    assert rules.count('"../envs/sphcore.yaml"') == rules.count("shell:") + rules.count("script:")

@@ -1,9 +1,11 @@
 """Compare the tables and reports of two pipeline outputs: the numbers must agree, timings aside.
 
     python tools/diff_results.py OLD_RESULTS NEW_RESULTS [--rtol 1e-9]
+    python tools/diff_results.py --rev HEAD results/paper     # the committed tables against the ones here
 
-Reads every CSV under {tables,reports}/ of both folders (``results/`` of two
-checkouts), matches rows by their non-numeric columns (scheme, extension, case,
+Reads every CSV under {tables,reports}/ of both folders (an experiment's folder,
+``results/paper``, of two checkouts, or of a git revision and the working tree),
+matches rows by their non-numeric columns (scheme, extension, case,
 ...) and the run parameters h, hdx, and compares every column both have:
 numbers to a relative tolerance (default 1e-9: what a change of summation order
 moves), text exactly. Timing columns (wall time, build time, memory, benchmark
@@ -13,7 +15,9 @@ difference and a summary; exits 1 if any table differs, 0 otherwise.
 from __future__ import annotations
 
 import argparse
+import io as io_text
 import pathlib
+import subprocess
 import sys
 
 import numpy as np
@@ -59,26 +63,50 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, name: str, rtol: float) -> lis
     return problems
 
 
+def _committed(rev: str, folder: pathlib.Path) -> dict:
+    """{path relative to `folder`: DataFrame} of the CSVs under `folder` at git revision `rev`."""
+    def git(*args):
+        return subprocess.run(["git", *args], cwd=folder, capture_output=True, text=True, check=True).stdout
+
+    prefix = git("rev-parse", "--show-prefix").strip()
+    names = git("ls-tree", "-r", "--name-only", rev, "--", ".").split()
+    return {pathlib.PurePosixPath(name).relative_to(prefix.rstrip("/")) if prefix else pathlib.PurePosixPath(name):
+            pd.read_csv(io_text.StringIO(git("show", f"{rev}:{name}")), comment="#")
+            for name in names if name.endswith(".csv")}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("old", type=pathlib.Path)
-    parser.add_argument("new", type=pathlib.Path)
+    parser.add_argument("folders", type=pathlib.Path, nargs="+", metavar="FOLDER",
+                        help="OLD NEW, or NEW with --rev")
+    parser.add_argument("--rev", help="compare the CSVs committed at this git revision under NEW with NEW's")
     parser.add_argument("--rtol", type=float, default=1e-9)
     args = parser.parse_args(argv)
+    if len(args.folders) != (1 if args.rev else 2):
+        parser.error("give OLD and NEW, or --rev REV and NEW")
+    new = args.folders[-1]
+    if args.rev:
+        old = _committed(args.rev, new)
+        where = f"{args.rev}:{new}"
+    else:
+        old = {path.relative_to(args.folders[0]): _read(path) for path in sorted(args.folders[0].glob("*/*.csv"))}
+        where = str(args.folders[0])
     problems, compared = [], 0
-    for path in sorted(args.old.glob("*/*.csv")):
-        rel = path.relative_to(args.old)
+    for rel, table in sorted(old.items()):
         if rel.parts[0] not in ("tables", "reports"):
             continue
-        other = args.new / rel
+        other = new / rel
         if not other.exists():
-            problems.append(f"{rel}: missing in {args.new}")
+            problems.append(f"{rel}: missing in {new}")
             continue
-        problems += compare(_read(path), _read(other), str(rel), args.rtol)
+        problems += compare(table, _read(other), str(rel), args.rtol)
         compared += 1
+    if not compared:
+        problems.append(f"no table under {where}/{{tables,reports}}: nothing compared")
     for line in problems:
         print(line)
-    print(f"{compared} tables compared, {len(problems)} differences (rtol {args.rtol:g}, timings aside)")
+    print(f"{compared} tables compared ({where} against {new}), {len(problems)} differences (rtol {args.rtol:g}, "
+          "timings aside)")
     return 1 if problems else 0
 
 

@@ -1,4 +1,6 @@
-# Run the pipeline on a Slurm cluster with Snakemake's slurm executor plugin:
+# Run the pipeline on a Slurm cluster with Snakemake's slurm executor plugin (docs/pipeline.md,
+# "On a Slurm cluster", says how to keep Snakemake alive on the login node, what the sweep costs
+# and where numba's cache goes):
 #
 #   make venv                                          # once, on the login node
 #   .venv/bin/snakemake --profile profiles/slurm all
@@ -9,28 +11,33 @@
 # share (each Slurm job runs `snakemake` itself, from the same .venv).
 #
 # What you set for your cluster (here or on the command line):
+#   - the node size: `cores` below, the CPUs of one node of your partition (`sinfo -o "%P %c %m"`).
+#     A group job (below) runs at most this many of its members side by side and asks for at most
+#     this many CPUs, and its memory is at most cores x its largest member's mem_mb. Without it a
+#     group of 20 one-CPU jobs asks for 20 CPUs and pends forever on a smaller node
+#     (PartitionConfig). 2 fits any node; set your nodes' count to use them fully.
 #   - partition: default-resources slurm_partition below (else the cluster's default)
 #   - account:   default-resources slurm_account, if the cluster wants one
-#   - runtime (minutes) and mem_mb: every run job asks for its own (20 min / 1000 MB,
-#     a particle run 120 min / 4000 MB: sphcore.pipeline.Job); the defaults below are
-#     for the figures and tables; per rule in set-resources
+#   - runtime (minutes) and mem_mb: every run job asks for its own, from the estimate of its
+#     runs (sphcore.pipeline.Job: twice the estimated seconds plus 5 min; 1.5 times the largest
+#     estimated memory, at least 1000 MB); the defaults below are for the figures and tables;
+#     per rule in set-resources
 #   - CPUs: a job asks for --cpus-per-task = its threads (a particle run 2, the rest 1).
 #     Do not put cpus_per_task in default-resources: it would override every rule's.
 #   - how many run jobs share one Slurm job: group-components below. The light run
 #     jobs all carry the group `runs` (each job is already several runs in one
-#     process), the products the group `products`; a group job asks for the CPUs of
-#     the members that can run side by side, capped by the cores of its node.
+#     process), the products the group `products`.
 # tests/test_slurm.py runs the tiny config through this profile on a single-node test
 # cluster (tests/slurm/cluster.sh), with the options of a cluster without accounting.
+cores: 2                  # the CPUs of one compute node (see above)
 executor: slurm
 jobs: 100                 # at most this many Slurm jobs queued or running at once
 latency-wait: 60          # seconds to wait for outputs to appear on the shared file system
 retries: 1                # resubmit a failed job once (node failures)
 rerun-incomplete: true
-printshellcmds: true
 keep-going: true
 group-components:
-  - runs=20               # 20 light run jobs (about 100 runs) per Slurm job
+  - runs=20               # 20 light run jobs per Slurm job
   - products=10
 
 # A cluster without Slurm accounting (no slurmdbd; `sacct` says "Slurm accounting storage

@@ -1,6 +1,8 @@
-# The software of every rule, for `snakemake --sdm conda`. The reference
-# environment is .venv from requirements.lock (`make venv`); these are the
-# direct pins of requirements.txt (tests/test_workflow.py keeps them equal).
+# The software of every rule with `snakemake --sdm conda`: the Snakefile then calls
+# this environment's python in every shell command (sphcore itself comes from the
+# checkout, on PYTHONPATH). The reference environment is .venv from
+# requirements.lock (`make venv`); these are the direct pins of requirements.txt
+# (tests/test_workflow.py keeps them equal).
 channels:
   - conda-forge
 dependencies:

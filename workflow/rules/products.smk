@@ -13,8 +13,11 @@ for product in PLAN.products.values():
             rc=f"{workflow.basedir}/workflow/matplotlibrc",
         output:
             **PLAN.report_outputs(product, report),
+            provenance=product.provenance,
         log:
-            f"results/logs/products/{product.name}.log",
+            f"{ROOT}/logs/products/{product.name}.log",
+        message:
+            product.describe()
         group:
             "products"
         params:

@@ -1,4 +1,4 @@
-# The run files: one job per group of runs (sphcore.pipeline.Plan.jobs), one process
+# The run files: one job per group of runs not made yet (sphcore.pipeline.Plan.jobs), one process
 # (`python -m sphcore batch`) writing one netCDF file per run, after numba's cache is warm.
 
 
@@ -8,11 +8,13 @@ rule numba_warmup:
     corrupt the cache (numba #10128). The column warm-up also compiles the driver's loops, so
     the particle one comes after it and runs beside the column jobs."""
     input:
-        lambda w: [] if w.kind == KINDS[0] else f"results/runs/numba_warmup_{KINDS[0]}.done",
+        lambda w: [] if w.kind == KINDS[0] else f"{ROOT}/runs/.numba_warmup_{KINDS[0]}.done",
     output:
-        "results/runs/numba_warmup_{kind}.done",
+        f"{ROOT}/runs/.numba_warmup_{{kind}}.done",
     log:
-        "results/logs/numba_warmup_{kind}.log",
+        f"{ROOT}/logs/numba_warmup_{{kind}}.log",
+    message:
+        "numba warm-up ({wildcards.kind} models): compiling into numba's cache, log {log}"
     params:
         python=PYTHON,
         source=HASH["sim"],
@@ -25,19 +27,39 @@ rule numba_warmup:
         "{params.python:q} -m sphcore warmup --kind {wildcards.kind} > {log:q} 2>&1 && echo {params.source} > {output:q}"
 
 
-for job in PLAN.jobs.values():
+rule remake:
+    """A job some of whose run files exist but must be made again (damaged, made by other
+    simulation code: pipeline.check_runs) waits for this request, so that Snakemake runs it; the
+    request goes once the job is done."""
+    output:
+        temp(f"{ROOT}/runs/.remake/{{job}}"),
+    log:
+        f"{ROOT}/logs/remake/{{job}}.log",
+    localrule: True
+    message:
+        "remake {wildcards.job}: some of its run files exist but must be made again"
+    conda:
+        "../envs/sphcore.yaml"
+    shell:
+        "touch {output:q} > {log:q} 2>&1"
+
+
+for job in JOBS.values():
 
     rule:
         name:
-            f"runs_{job.name}"
+            job.rule
         input:
             job.warm,
+            [f"{ROOT}/runs/.remake/{job.name}"] if job.remake else [],
         output:
             job.runs,
         log:
             job.log,
         benchmark:
             job.benchmark
+        message:
+            job.describe()
         params:
             runs=[PLAN.argv(path) for path in job.runs],
             python=PYTHON,
@@ -53,3 +75,21 @@ for job in PLAN.jobs.values():
             "../envs/sphcore.yaml"
         shell:
             "NUMBA_NUM_THREADS={threads} {params.python:q} -m sphcore batch --threads {threads} {params.runs:q} > {log:q} 2>&1"
+
+
+rule manifest:
+    """Which run files this config makes (sphcore.io.read_manifest): open_runs reads the runs it
+    lists and leaves out the files of earlier configs."""
+    output:
+        PLAN.manifest,
+    log:
+        f"{ROOT}/logs/manifest.log",
+    localrule: True
+    message:
+        f"manifest of {ROOT}: {len(PLAN.runs)} runs"
+    params:
+        lines=PLAN.manifest_text().splitlines(),
+    conda:
+        "../envs/sphcore.yaml"
+    shell:
+        "printf '%s\\n' {params.lines:q} > {output:q} 2> {log:q}"

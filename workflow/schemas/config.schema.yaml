@@ -104,8 +104,21 @@ $defs:
       extensions: {$ref: "#/$defs/extension_list"}
       hdx: {$ref: "#/$defs/hdx_per_scheme"}
       h: {$ref: "#/$defs/h_list", description: "the h to use (default: the grid's)"}
+  case:
+    description: "a sweep of run options (a list stands for each of its values), with the case's metadata"
+    type: object
+    properties:
+      expect: {enum: [converged, t_max, diverged, first_step_only],
+               description: "the outcome the case must have: converged, t_max, diverged or first_step_only"}
+      measure: {enum: [none, wall_laplacian, row_std], default: none}
+      label: {type: string, description: "what the case stands for in its report"}
+      stability_bound: {type: boolean, description: "false: leave the operator bound out (true or false, not text)"}
+      kernel_dim: {type: integer, enum: [1, 2, 3]}
   report:
-    description: "report cases: {name pattern: a sweep of run options}, run files results/runs/cases/{report}/{name}.nc"
+    description: >
+      report cases: {name pattern: a sweep of run options}, run files
+      results/{experiment}/runs/cases/{report}/{name}_{key}.nc; a name holds letters, digits,
+      '_', '-' and '.' and {field} placeholders of the run options the case sets
     type: object
     additionalProperties: false
     required: [cases]
@@ -119,19 +132,36 @@ $defs:
       cases:
         type: object
         minProperties: 1
-        additionalProperties:
-          type: object
-          properties:
-            expect: {enum: [converged, t_max, diverged, first_step_only]}
-            measure: {enum: [none, wall_laplacian, row_std], default: none}
-            label: {type: string, description: "what the case stands for in its report"}
-            stability_bound: {type: boolean, description: "false: leave the operator bound out (true or false, not text)"}
-            kernel_dim: {type: integer, enum: [1, 2, 3]}
+        additionalProperties: {$ref: "#/$defs/case"}
+  case_list:
+    description: "a report that is a list of independent cases, each with the outcome it expects"
+    allOf:
+      - {$ref: "#/$defs/report"}
+      - properties:
+          cases:
+            additionalProperties:
+              required: [expect]
+              properties:
+                expect: {description: "the outcome the case must have: converged, t_max, diverged or first_step_only"}
+  figure_entry:
+    anyOf:
+      - {$ref: "#/$defs/figure"}
+      - type: object
+        additionalProperties: false
+        required: [panels]
+        properties:
+          panels: {type: array, minItems: 1, items: {$ref: "#/$defs/figure"}}
 
 type: object
 additionalProperties: false
-required: [physics, continuous, eulerian, lagrangian, figures, tables]
+required: [experiment, physics, continuous, eulerian, lagrangian, figures, tables]
 properties:
+  experiment:
+    type: string
+    pattern: '^[A-Za-z0-9][A-Za-z0-9_.-]*$'
+    description: >-
+      a name of letters, digits, '_', '-' and '.', starting with a letter or a digit: every run
+      and product of the config goes to results/NAME
   physics:
     type: object
     additionalProperties: false
@@ -153,16 +183,22 @@ properties:
   continuous: {$ref: "#/$defs/grid"}
   eulerian: {$ref: "#/$defs/grid"}
   lagrangian: {$ref: "#/$defs/grid"}
-  figures:
+  figures:               # the paper's figures that sphcore.plots.FIGURES draws
     type: object
-    additionalProperties:
-      anyOf:
-        - {$ref: "#/$defs/figure"}
-        - type: object
-          additionalProperties: false
-          required: [panels]
-          properties:
-            panels: {type: array, minItems: 1, items: {$ref: "#/$defs/figure"}}
+    additionalProperties: false
+    properties:
+      fig06: {$ref: "#/$defs/figure_entry"}
+      fig07: {$ref: "#/$defs/figure_entry"}
+      fig08: {$ref: "#/$defs/figure_entry"}
+      fig09: {$ref: "#/$defs/figure_entry"}
+      fig10: {$ref: "#/$defs/figure_entry"}
+      fig11: {$ref: "#/$defs/figure_entry"}
+      fig12: {$ref: "#/$defs/figure_entry"}
+      fig13: {$ref: "#/$defs/figure_entry"}
+      fig14: {$ref: "#/$defs/figure_entry"}
+      fig15: {$ref: "#/$defs/figure_entry"}
+      fig16: {$ref: "#/$defs/figure_entry"}
+      fig17: {$ref: "#/$defs/figure_entry"}
   tables:
     type: object
     additionalProperties: false
@@ -185,6 +221,14 @@ properties:
       first_step_slip: {$ref: "#/$defs/grid_table"}
       slip_fits: {$ref: "#/$defs/grid_table"}
       slip_estimators: {$ref: "#/$defs/grid_table"}
-  reports:
+  reports:               # the reports of sphcore.products (speed_vs_error is always made, from the grids)
     type: object
-    additionalProperties: {$ref: "#/$defs/report"}
+    additionalProperties: false
+    properties:
+      stability: {$ref: "#/$defs/case_list"}
+      startup: {$ref: "#/$defs/report"}
+      couette: {$ref: "#/$defs/report"}
+      tak_question: {$ref: "#/$defs/report"}
+      lagrangian_claims: {$ref: "#/$defs/report"}
+      convergence_map: {$ref: "#/$defs/report"}
+      continuous_tak: {$ref: "#/$defs/report"}

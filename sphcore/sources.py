@@ -1,0 +1,36 @@
+"""Which sphcore sources a result depends on: hashes of the simulation, post-processing and report code.
+
+A run file records the hash of the simulation code that made it, and the pipeline
+remakes a run whose file records another one (docs/pipeline.md#what-reruns-what);
+a figure, table or report reruns when the hash of its own code changes.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import pathlib
+
+PACKAGE = pathlib.Path(__file__).resolve().parent
+#: the post-processing modules: editing them redraws the products and reruns no simulation
+POST_FILES = ("plots.py", "selection.py", "tables.py", "writing.py", "products.py", "pipeline.py", "sources.py")
+REPORTS = "reports"  # the folder of the report modules
+
+
+def _digest(paths) -> str:
+    h = hashlib.sha256()
+    for path in paths:
+        h.update(path.relative_to(PACKAGE).as_posix().encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=1)
+def hashes() -> dict:
+    """SHA-256 (16 hex digits) of the simulation code ("sim": every sphcore module but the
+    post-processing and report ones), the post-processing code ("post") and the report code
+    ("report"), as the sources are on disk when first asked (once per process)."""
+    files = sorted(PACKAGE.rglob("*.py"))
+    post = [p for p in files if p.name in POST_FILES and p.parent == PACKAGE]
+    report = [p for p in files if p.relative_to(PACKAGE).parts[0] == REPORTS]
+    sim = [p for p in files if p not in post and p not in report]
+    return {"sim": _digest(sim), "post": _digest(post), "report": _digest(report)}
