@@ -39,7 +39,8 @@ def run(params, progress=None):
 
 
 def open_runs(folder):
-    """All run files under `folder` as one Dataset indexed by (scene, scheme, extension, h, hdx)."""
+    """All run files under `folder` as one Dataset along ``run``, indexed by every coordinate: the
+    experiment, study and case, every run parameter and the outcome (`sphcore.io.open_runs`)."""
     from .io import open_runs as _open_runs
 
     return _open_runs(folder)

@@ -15,8 +15,9 @@ no ``_FillValue``; the file follows CF-1.10. It is written with netCDF4 alone
 (no xarray on a run's path), atomically (a temporary file in the same folder,
 fsync, rename; removed again on any error or signal), and never holds a NaN.
 Reading goes through xarray: :func:`read` one file, :func:`open_runs` a folder
-(the scalars of every run along ``run`` and the profiles per grid, in memory of
-the order of the files' size).
+(the scalars of every run along ``run``, every coordinate a level of its index)
+and :func:`profiles` the profiles of a selection (per scheme, h and h/dx, in
+memory of the order of the files' size).
 """
 from __future__ import annotations
 
@@ -85,7 +86,7 @@ VARIABLES = {
     "hdx": ("1", "h/dx actually used"),
 }
 
-#: the scalar coordinates that identify a run; :func:`open_runs` stacks on them.
+#: the scalar coordinates of a run file that name what it is (its other parameters are attributes)
 RUN_KEY = ("scene", "scheme", "extension", "h", "hdx")
 #: the scalar variables of every run (slip_naive: particle schemes only; v_rms_rel, rho_dev_max: wcsph)
 SCALARS = ("slip", "slip_bottom", "slip_top", "slip_naive", "slip_mean", "slip_std", "v_rms_rel", "rho_dev_max",
@@ -452,7 +453,7 @@ def other_parameters(a: RunParams, b: RunParams) -> list[tuple]:
 
 
 def as_recorded(p: RunParams) -> RunParams:
-    """`p` as its run file records it (what :func:`stored_run` reads back): the gradient the scene
+    """`p` as its run file records it (what :func:`stored_params` reads back): the gradient the scene
     used (the couette scene has none), as `contents` writes it."""
     from .scenes import from_params
 
@@ -466,19 +467,11 @@ def describe_difference(differ: list[tuple], there: str = "there", here: str = "
     return text + ("; ..." if len(differ) > 3 else "")
 
 
-def stored_run(path) -> tuple[RunParams, dict]:
-    """(the RunParams, the attributes) a run file records; no data read. Raises RunFileError naming
-    the file when it does not open or its parameters cannot be read back."""
-    import netCDF4
-
+def stored_params(path, attrs: dict) -> RunParams:
+    """The RunParams a run file records, from its attributes (`attrs`, as :func:`check` returns
+    them); RunFileError naming `path` when they cannot be read back."""
     try:
-        with netCDF4.Dataset(path) as nc:
-            attrs = {n: nc.getncattr(n) for n in nc.ncattrs()}
-    except Exception as exc:
-        reason = " ".join(str(exc).split()) or type(exc).__name__
-        raise RunFileError(f"{path}: not a readable run file ({reason})") from None
-    try:
-        return run_params(attrs), attrs
+        return run_params(attrs)
     except (KeyError, TypeError, ValueError) as exc:
         raise RunFileError(f"{path}: its run parameters cannot be read ({' '.join(str(exc).split())})") from None
 
@@ -491,7 +484,7 @@ def check_replace(path, p: RunParams) -> None:
     if not path.is_file():
         return
     try:
-        old = stored_run(path)[0]
+        old = stored_params(path, check(path))
     except RunFileError:
         return
     differ = other_parameters(old, as_recorded(p))
@@ -519,19 +512,22 @@ def read(path):
     return ds
 
 
-def check(path) -> None:
+def check(path) -> dict:
     """Raise RunFileError naming `path` unless it opens as netCDF and holds every variable of the
-    contract: the cheap test (no data read) of :func:`sphcore.pipeline.check_runs`."""
+    contract: the cheap test (no data read) of :func:`sphcore.pipeline.check_runs`. Returns the
+    file's attributes (read in the same opening)."""
     import netCDF4
 
     path = pathlib.Path(path)
     try:
         with netCDF4.Dataset(path) as nc:
             variables = _netcdf_variables(nc)
+            attrs = {n: nc.getncattr(n) for n in nc.ncattrs()}
     except Exception as exc:
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise RunFileError(f"{path}: not a readable run file ({reason})") from None
     contract_problem(path, variables)
+    return attrs
 
 
 def _netcdf_variables(nc) -> dict:

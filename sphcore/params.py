@@ -327,11 +327,11 @@ def dt_upper_bound(p: RunParams) -> tuple[float, str]:
 #: measured with benchmarks/calibrate_estimate.py; good to a factor of about 2.
 SECONDS_PER = {
     "band": 1.1e-9,  # one band entry of an explicit Euler step of a column (euler_chunk)
-    "band_lu": 2.0e-9,  # the banded LU of the implicit and steady solves: per unknown x (half band)^2
+    "band_lu": 5.0e-9,  # the banded LU of the implicit and steady solves: per unknown x (half band)^2
     "pair": 1.2e-8,  # one particle pair of one evaluation (particle_loops.evaluate)
-    "term": 3.0e-9,  # one lattice term of the row model (rows.lattice_sum)
+    "term": 2.0e-8,  # one lattice term of the row model (rows.lattice_sum)
     "quadrature": 2.0e-5,  # continuous build: one (near-wall row x quadrature point) ... per r^2
-    "shepard": 8.6e-6,  # continuous build with a Shepard average (ADAMI): per r^3 (r: support in nodes)
+    "shepard": 1.6e-6,  # continuous build with a Shepard average (ADAMI): per r^3 (r: support in nodes)
     "shepard_column": 1.4e-8,  # eulerian build with a Shepard average: per (wall point x fluid particle)
 }
 BASE_MEMORY = 200 * 2 ** 20  # the interpreter with numpy, scipy, numba, netCDF4 loaded
@@ -438,8 +438,8 @@ def estimate(p: RunParams, dt: float | None = None) -> Estimate:
             m1 = max(1, round(p.L1 / p.dx))
             particles = N * m1
             memory = PARTICLE_BYTES * particles + WALL_POINT_BYTES * wall_rows * m1 + 8.0 * snaps * N
-            # wcsph: pressure, both velocity components and continuity, ~4x the viscous pair work
-            per_step = SECONDS_PER["pair"] * 2 * particles * neighbours * (4 if p.model == "wcsph" else 1)
+            # wcsph: pressure, both velocity components and continuity, ~2x the viscous model's step
+            per_step = SECONDS_PER["pair"] * 2 * particles * neighbours * (2 if p.model == "wcsph" else 1)
             what = f"{particles} particles x {neighbours:.0f} neighbours"
             names = ("L1", "h", "hdx") if p.L1 > 1 else ("h", "L1", "hdx")
         if p.wall_layers is not None and n_w > 2 * r:

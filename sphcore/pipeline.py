@@ -634,8 +634,8 @@ def check_runs(plan: Plan, root=".", stream=None, code: str | None = None, paths
             out[run] = MISSING
             continue
         try:
-            io.check(path)
-            stored, attrs = io.stored_run(path)
+            attrs = io.check(path)
+            stored = io.stored_params(path, attrs)
         except io.RunFileError as exc:
             out[run] = f"damaged ({exc})"
             print(f"sphcore: warning: {exc}; its job makes it again", file=stream)

@@ -358,6 +358,12 @@ CONFIG_CASES = [
     ("a case name with a slash", _case("a/{extension}"), "reports.startup.a/{extension}", ["letters, digits"]),
     ("a case name starting with a dot", _case(".{extension}"), "reports.startup..{extension}", ["letters, digits"]),
     ("a case name with a format spec", _case("x_{h:>99}"), "reports.startup.x_{h:>99}", ["not a run option"]),
+    ("a case name with a conversion", _case("{extension!r}"), "reports.startup.{extension!r}", ["not a run option"]),
+    ("a case name with an empty field", _case("x{}"), "reports.startup.x{}", ["{}", "not a run option"]),
+    ("a case name with a lone closing brace", _case("x_}"), "reports.startup.x_}", ["'x_}'"]),
+    ("a case name with a space", _case("a b_{extension}"), "reports.startup.a b_{extension}", ["letters, digits"]),
+    ("a case name starting with a dash", _case("-x_{extension}"), "reports.startup.-x_{extension}",
+     ["letters, digits"]),
     ("an experiment that climbs out", lambda c: c.__setitem__("experiment", "../../x"), "experiment",
      ["letters, digits"]),
     ("an empty experiment name", lambda c: c.__setitem__("experiment", ""), "experiment", ["letters, digits"]),
@@ -404,6 +410,6 @@ CAMPAIGN = {
 
 
 def test_campaign_size():
-    """Count the bad inputs so that the campaign cannot shrink unnoticed (101 at this writing)."""
+    """Count the bad inputs so that the campaign cannot shrink unnoticed (116 at this writing)."""
     counts = {name: count() for name, count in CAMPAIGN.items()}
-    assert sum(counts.values()) >= 101, counts
+    assert sum(counts.values()) >= 116, counts

@@ -302,7 +302,7 @@ def test_check_runs_finds_what_to_make_and_changes_nothing(plan, tmp_path, make_
     before = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()}
     stream = text_io.StringIO()
     paths = [good, truncated, incomplete, other, old_code, absent]
-    code = io.stored_run(tmp_path / good)[1]["simulation_code"]
+    code = io.check(tmp_path / good)["simulation_code"]
     found = pipeline.check_runs(plan, tmp_path, stream, code=code, paths=paths)
     assert set(found) == {truncated, incomplete, other, absent}
     assert found[absent] == pipeline.MISSING
@@ -324,26 +324,3 @@ def test_the_manifest_lists_every_run_with_its_study(plan, tmp_path):
     assert {str(p.relative_to(tmp_path)) for p in listed} == set(plan.runs)
     for run, (study, case) in plan.origin.items():
         assert listed[tmp_path / run] == ("ci", study, case)
-
-
-@pytest.mark.parametrize("name, words", [
-    ("../../../../../ESCAPED_{extension}", ["letters, digits", "'../../../../../ESCAPED_{extension}'"]),
-    ("x_{", ["'x_{'", "{field} placeholders"]),
-    ("x_}", ["'x_}'"]),
-    ("{extension!r}", ["{extension}", "not a run option"]),
-    ("{h:>10}", ["{h}", "not a run option"]),
-    ("{}", ["{}", "not a run option"]),
-    ("a b_{extension}", ["letters, digits"]),
-    (".hidden_{extension}", ["letters, digits"]),
-    ("-x_{extension}", ["letters, digits"]),
-    ("x/{extension}", ["letters, digits"]),
-])
-def test_a_case_name_is_an_identifier(name, words):
-    bad = copy.deepcopy(CI)
-    bad["reports"]["startup"]["cases"][name] = {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6}
-    with pytest.raises(pipeline.ConfigError) as info:
-        pipeline.load(bad)
-    message = str(info.value)
-    assert message.startswith(f"config error: reports.startup.{name}: ") and "\n" not in message, message
-    for word in words:
-        assert word in message, (word, message)

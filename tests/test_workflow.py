@@ -157,9 +157,10 @@ def test_every_expected_output_exists_and_opens(built):
     assert made == set(PLAN.runs)
     ds = io.open_runs(workdir / EXP / "runs")
     grid = ds.sel(study="grid")
-    assert {(s, e, i, frac_label(io.label(h)), frac_label(io.label(x))) for s, e, i, h, x in
-            zip(grid.scheme.values, grid.extension.values, grid.integrator.values, grid.h.values, grid.hdx.values)} \
-        == expected_grid_runs(CFG)
+    made_grid = {(s, e, i, frac_label(io.label(h)), frac_label(io.label(x))) for s, e, i, h, x in
+                 zip(grid.scheme.values, grid.extension.values, grid.integrator.values, grid.h.values, grid.hdx.values)}
+    assert made_grid >= expected_grid_runs(CFG)  # and the figures' and tables' runs (fig16: eulerian steady)
+    assert len(made_grid) == sum(1 for o in PLAN.origin.values() if o[0] == "grid")
     assert set(ds.experiment.values) == {"ci"} and ds.sizes["run"] == len(PLAN.runs)
 
 
