@@ -3,7 +3,7 @@ r"""Numbers in the prose, made from the results (docs/quotes.md).
 Every number about a result that README.md, docs/*.md or a caption
 (workflow/report/*.rst) states sits in a *quote*: a named piece of text that a
 function registered here makes from the pipeline's committed results (the CSV
-files under results/) or from sphcore's theory. The file carries the text
+files under results/{experiment}/) or from sphcore's theory. The file carries the text
 between two markers,
 
     Markdown  <!-- quote:NAME -->...<!-- /quote:NAME -->     (inside a sentence, or around lines)
@@ -23,7 +23,7 @@ A new quote is one function and one pair of markers::
         row = r.row("reports/speed_vs_error", scheme="eulerian", integrator="euler", h=1/60)
         return f"{row.steps} steps"
 
-``r`` (:class:`Results`) reads results/NAME.csv once; :func:`num` writes a
+``r`` (:class:`Results`) reads results/{experiment}/NAME.csv once; :func:`num` writes a
 number the way the prose does (0.0023, 95.8, 1.8e-3).
 """
 from __future__ import annotations
@@ -70,28 +70,29 @@ def quote(name: str):
 # -- reading the results ----------------------------------------------------------------
 
 class Results:
-    """The committed results a quote reads: ``r("tables/slip_fits")`` is results/tables/slip_fits.csv
-    as a DataFrame (read once)."""
+    """The committed results a quote reads, those of config.yaml's experiment:
+    ``r("tables/slip_fits")`` is results/paper/tables/slip_fits.csv as a DataFrame (read once)."""
 
     def __init__(self, root=ROOT):
         self.root = pathlib.Path(root)
+        self.folder = pathlib.Path("results") / self.config()["experiment"]
         self._tables: dict[str, pd.DataFrame] = {}
 
     def __call__(self, name: str) -> pd.DataFrame:
         if name not in self._tables:
-            path = self.root / "results" / f"{name}.csv"
+            path = self.root / self.folder / f"{name}.csv"
             if not path.is_file():
                 raise QuoteError(f"{path.relative_to(self.root)} does not exist (run the pipeline first)")
             self._tables[name] = pd.read_csv(path, comment="#", keep_default_na=False, na_values=[""])
         return self._tables[name]
 
     def rows(self, name: str, **where) -> pd.DataFrame:
-        """The rows of results/NAME.csv whose columns equal `where` (floats to a relative 1e-9)."""
+        """The rows of NAME.csv whose columns equal `where` (floats to a relative 1e-9)."""
         table = self(name)
         mask = np.ones(len(table), dtype=bool)
         for column, value in where.items():
             if column not in table:
-                raise QuoteError(f"results/{name}.csv has no column {column!r}")
+                raise QuoteError(f"{self.folder}/{name}.csv has no column {column!r}")
             have = table[column]
             if isinstance(value, (float, int, np.number)) and not isinstance(value, bool):
                 mask &= np.isclose(pd.to_numeric(have, errors="coerce"), float(value), rtol=1e-9, atol=0.0)
@@ -106,10 +107,10 @@ class Results:
         return yaml.safe_load((self.root / "config.yaml").read_text())
 
     def row(self, name: str, **where) -> pd.Series:
-        """The one row of results/NAME.csv that matches `where` (an error unless exactly one does)."""
+        """The one row of NAME.csv that matches `where` (an error unless exactly one does)."""
         found = self.rows(name, **where)
         if len(found) != 1:
-            raise QuoteError(f"results/{name}.csv: {len(found)} rows match {where}, expected one")
+            raise QuoteError(f"{self.folder}/{name}.csv: {len(found)} rows match {where}, expected one")
         return found.iloc[0]
 
 
@@ -450,7 +451,7 @@ def _(r):
     u0m = cont[(cont.extension == "U0M")].sort_values("h").iloc[-1]
     low = {e: pct(float(np.max(np.abs(eul[eul.extension == e].dv1_over_truncated - 1))), 2)
            for e in ("U0M", "ASM", "TAK")}
-    return (f"- **First-step slips** (`results/tables/first_step_slip.md`). On the continuous wall node they equal "
+    return (f"- **First-step slips** (`results/paper/tables/first_step_slip.md`). On the continuous wall node they equal "
             f"the truncated kernel's eq. (22), (28), (35) {agree(exact)}. Against the formulas as printed, with "
             f"the paper's M1 = 1/sqrt(pi), they differ by {printed('U0M')} (U0M), {printed('ASM')} (ASM) and "
             f"{printed('TAK')} (TAK, whose 1 - K2 replaces the printed 1/2): at h = {frac(u0m.h)}, eq. (22) as "
@@ -466,7 +467,7 @@ def _(r):
     e = float(np.max(np.abs(t.eulerian_minus_truncated_h2)))
     p = float(np.nanmax(np.abs(t.truncated_minus_printed_h2)))
     u0m = t[(t.extension == "U0M") & (t.p == 1)].sort_values("h").iloc[-1]
-    return (f"- **Wall values of <Lap u>** (`results/tables/laplacian_boundary.md`). They equal eq. (10)-(12) with "
+    return (f"- **Wall values of <Lap u>** (`results/paper/tables/laplacian_boundary.md`). They equal eq. (10)-(12) with "
             f"the truncated kernel to {num(c, 1)} h^-2 on the continuous wall node and {num(e, 1)} h^-2 in the "
             f"eulerian sum (h/dx = {frac(t.hdx_eulerian.iloc[0])}). The printed forms differ from the truncated "
             f"kernel's by up to {num(p, 2)} h^-2: U0M p = 1 at h = {frac(u0m.h)} is {u0m.printed:.5f} as printed "
@@ -694,7 +695,7 @@ def _(r):
     def case(name, column, sig=2):
         return num(float(t.loc[name, column]), sig)
 
-    lines = [f"`results/reports/stability.md` holds {len(t)} cases; {ok} have their expected outcome, and "
+    lines = [f"`results/paper/reports/stability.md` holds {len(t)} cases; {ok} have their expected outcome, and "
              f"{int(t.any_nan.sum())} files hold a NaN.", ""]
     if {"tak_hdx512-15", "tak_hdx64"} <= set(t.index):
         both = {t.loc["tak_hdx512-15", "outcome"], t.loc["tak_hdx64", "outcome"]}

@@ -90,6 +90,8 @@ def size(p, nodes_on_walls: bool) -> Size:
     if p.stability_estimate == "spectral":
         memory += 16.0 * n * n if n <= 2500 else 8.0 * 60 * n
         build += 1e-9 * n ** 3 if n <= 2500 else 0.0
+    if p.integrator in ("implicit", "steady"):  # one banded LU (LAPACK gbtrf): n (half band)^2
+        build += SECONDS_PER["band_lu"] * n * ((width - 1) / 2) ** 2
     step = SECONDS_PER["band"] * n * width * (4 if p.integrator == "implicit" else 1)
     names = ("hdx", "h") if math.log10(max(r, 1) / 60) > math.log10(max(0.05 / p.h, 1)) else ("h", "hdx")
     what, names = budget.with_wall_layers(p, r, f"{n} unknowns x {width} band entries", names)
