@@ -727,7 +727,7 @@ def _coordinates(scans, paths, origins) -> dict:
     for f in dataclasses.fields(RunParams):
         coords[f.name] = [_run_attr(s["attrs"], "hdx_requested" if f.name == "hdx" else f.name) for s in scans]
     coords["hdx_used"] = [s["values"]["hdx"] for s in scans]
-    for name in ("hdx_requested", "dx", "stop_reason", "dt_bound", "git_commit", "git_dirty", "created"):
+    for name in ("hdx_requested", "dx", "stop_reason", "state", "dt_bound", "git_commit", "git_dirty", "created"):
         coords[name] = [_run_attr(s["attrs"], name) for s in scans]
     coords["diverged_reason"] = [str(s["attrs"].get("diverged_reason", "")) for s in scans]
     coords["nodes"] = [s["sizes"]["x2"] for s in scans]

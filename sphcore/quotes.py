@@ -775,7 +775,8 @@ def _(r):
     from . import pipeline
 
     plan = pipeline.load(r.config())
-    return f"{len(plan.runs)} runs in {len(plan.jobs)} run jobs"
+    made = set(plan.outputs()) & set(plan.runs)  # `snakemake all` leaves the on-demand products' runs out
+    return f"{len(made)} runs in {len(plan.jobs(dict.fromkeys(made, pipeline.MISSING)))} run jobs"
 
 
 if __name__ == "__main__":

@@ -618,9 +618,10 @@ CAMPAIGN = {
 
 def test_campaign_size():
     """Count the bad inputs so that the campaign cannot shrink unnoticed (101 before the
-    checksums, the model checks and the step budget of every bound; 137 with them)."""
+    checksums, the model checks and the step budget of every bound; 137 with them; 152 with the
+    pipeline configs)."""
     counts = {name: count() for name, count in CAMPAIGN.items()}
-    assert sum(counts.values()) >= 137, counts
+    assert sum(counts.values()) >= 152, counts
 
 
 def test_a_velocity_scale_just_below_the_limit_runs_linearly(tmp_path):

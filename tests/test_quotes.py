@@ -22,7 +22,7 @@ def test_every_registered_quote_is_carried_by_a_file():
 
 def _copy(tmp_path):
     """The files that carry quotes and the results they read, in a scratch repository."""
-    for pattern in quotes.FILES + ("config.yaml", "results/tables/*.csv", "results/reports/*.csv"):
+    for pattern in quotes.FILES + ("config.yaml", "results/paper/tables/*.csv", "results/paper/reports/*.csv"):
         for path in ROOT.glob(pattern):
             target = tmp_path / path.relative_to(ROOT)
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -53,7 +53,7 @@ def test_a_readme_number_edited_by_hand_fails_and_write_restores_it(tmp_path):
 
 def test_a_result_that_moved_leaves_its_quote_stale(tmp_path):
     root = _copy(tmp_path)
-    csv = root / "results" / "reports" / "speed_vs_error.csv"
+    csv = root / "results" / "paper" / "reports" / "speed_vs_error.csv"
     head, body = csv.read_text().split("\n", 1)
     table = pd.read_csv(csv, comment="#")
     table["wall_time_s"] *= 3.0  # a slower machine, say
@@ -90,7 +90,9 @@ def test_bad_markers_are_one_line_errors(toy, text, message):
 
 
 def test_a_missing_result_is_an_error_naming_the_file(tmp_path):
-    with pytest.raises(quotes.QuoteError, match="results/reports/speed_vs_error.csv does not exist"):
+    """The results are those of config.yaml's experiment (another name: another folder)."""
+    (tmp_path / "config.yaml").write_text("experiment: mu1\n")
+    with pytest.raises(quotes.QuoteError, match="results/mu1/reports/speed_vs_error.csv does not exist"):
         quotes.Results(tmp_path)("reports/speed_vs_error")
 
 
