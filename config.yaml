@@ -231,6 +231,12 @@ reports:
                                              h: *h_disorder}
       "wcsph_{extension}_h{h}": {label: wcsph, scheme: lagrangian, model: wcsph, L1: 0.1, window_start: 5,
                                  t_max: 0.96, tol: 1.0e-12, h: *h_window}
+      "wcsph_fixed_walls_{extension}_h{h}": {label: wcsph_fixed_walls, scheme: lagrangian, model: wcsph, L1: 0.1,
+                                             wall_density: fixed, window_start: 5, t_max: 0.96,
+                                             tol: 1.0e-12, h: *h_window}
+      "wcsph_fluid_sum_{extension}_h{h}": {label: wcsph_fluid_sum, scheme: lagrangian, model: wcsph, L1: 0.1,
+                                           density: summation_fluid, window_start: 5, t_max: 0.96, tol: 1.0e-12,
+                                           h: *h_window}
   # The same matrix with the heavy cases too (WCSPH off the lattice, 10 seeds, finer h): not part of
   # `snakemake -j2 all`; `snakemake -j2 lagrangian_claims_full` (or through profiles/slurm) makes it.
   lagrangian_claims_full:

@@ -28,7 +28,8 @@ import numpy as np
 
 from . import driver, extensions, integrators, io, kernels, schemes
 from .errors import ParameterError
-from .params import DENSITY, LAPLACIANS, LONG_RUN_S, SCENES, RunParams, _show, check_resources, parse_number
+from .params import (DENSITY, LAPLACIANS, LONG_RUN_S, SCENES, WALL_DENSITY, RunParams, _show, check_resources,
+                     parse_number)
 
 
 class UsageError(Exception):
@@ -98,7 +99,10 @@ RUN_OPTIONS = (
     ("--background-pressure", "background_pressure", dict(type=_number, help="wcsph: p = c0^2 (rho - rho0) + "
                                                                              "this (Pa)")),
     ("--density", "density", dict(metavar="|".join(DENSITY), help="wcsph: density by the continuity equation "
-                                                                  "or by summation")),
+                                                                  "or by summation (over fluid and walls, or the "
+                                                                  "fluid alone)")),
+    ("--wall-density", "wall_density", dict(metavar="|".join(WALL_DENSITY), help="wcsph: the wall points' pressure "
+                                                                               "and density")),
     ("--cfl", "cfl", dict(type=_number, help="wcsph: dt <= cfl h/(c0 + max |u|)")),
     ("--window-start", "window_start", dict(type=_number, help="time-average slips and errors from t = W/(pi^2 "
                                                                "nu), W slowest-mode time constants, to the end")),
@@ -144,7 +148,10 @@ CHOICE_HELP = {
               "plug": "a uniform --u-plug that violates the wall condition (eq. 14)"},
     "stability_estimate": {"gershgorin": "Gershgorin's bound on the operator's largest eigenvalue",
                            "spectral": "the exact explicit-Euler limit (1D schemes)"},
-    "density": {"continuity": "drho/dt by the continuity equation", "summation": "rho = sum of m W"},
+    "density": {"continuity": "drho/dt by the continuity equation", "summation": "rho = sum of m W over fluid "
+                "and wall points", "summation_fluid": "rho = sum of m W over the fluid alone (walls out of the sum)"},
+    "wall_density": {"adami": "p_w from the fluid's kernel average (Adami, Hu & Adams 2012), rho_w by the "
+                     "equation of state", "fixed": "p_w = the background pressure, rho_w = rho0"},
 }
 
 

@@ -25,13 +25,14 @@ from .cost import LONG_RUN_S, MAX_RUN_S, SECONDS_PER, Estimate, check_memory, co
 from .errors import ParameterError
 
 SCENES = ("poiseuille", "poiseuille_startup", "couette", "plug")
-DENSITY = ("continuity", "summation")  # wcsph: how the density is found
+DENSITY = ("continuity", "summation", "summation_fluid")  # wcsph: how the density is found
+WALL_DENSITY = ("adami", "fixed")  # wcsph: the wall points' pressure and density
 MIN_CELLS = 8  # 1/dx must be at least this many particle layers / intervals
 MAX_CELLS = 10 ** 12  # beyond any memory: refused before the estimate (`estimate`) is even made
 MAX_STEPS = 10 ** 15  # more time steps than any run could take (and than int64 step counters hold safely)
 #: the RunParams fields that only some models honour (Model.options); elsewhere they keep their default
 MODEL_OPTIONS = ("jitter", "seed", "regulariser", "gap", "c_sound_factor", "background_pressure", "density", "cfl",
-                 "wall_offset", "wall_volume", "laplacian")
+                 "wall_offset", "wall_volume", "laplacian", "wall_density")
 LAPLACIANS = ("morris", "kernel")  # the viscous operator: Morris's eq. (3), or the kernel's second derivative
 
 
@@ -136,7 +137,8 @@ class RunParams:
     gap: float = 0.0  # particles: > 0 puts the first particle of the bottom row at gap*dx from the wall
     c_sound_factor: float = 10.0  # wcsph: c0 = c_sound_factor * the scene's velocity scale (Ma = 1/c_sound_factor)
     background_pressure: float = 0.0  # wcsph: p = c0^2 (rho - rho0) + background_pressure
-    density: str = "continuity"  # wcsph: continuity (drho/dt) or summation (rho = sum m W)
+    density: str = "continuity"  # wcsph: continuity (drho/dt), summation (rho = sum m W), summation_fluid (no walls)
+    wall_density: str = "adami"  # wcsph: the walls' p, rho from the fluid (Adami et al. 2012), or fixed: p_bg, rho0
     cfl: float = 0.25  # wcsph: dt <= cfl h/(c0 + max |u|)
     window_start: float = 0.0  # > 0: slips and errors are time means from t = window_start/(pi^2 nu) to the end
     wall_offset: float = 0.0  # wall rows at depth (k + 1/2 + wall_offset) dx below the wall line (fixed wall points)
@@ -149,7 +151,7 @@ class RunParams:
                 raise ParameterError(msg)
 
         for name in ("scheme", "extension", "scene", "kernel", "model", "integrator", "stability_estimate", "density",
-                     "laplacian"):
+                     "laplacian", "wall_density"):
             _name(getattr(self, name), name)
         for name in ("h", "hdx", "gradp", "mu", "rho", "u_top", "u_plug", "tol", "t_max", "c_visc",
                      "c_force", "dt_factor", "support", "L1", "jitter", "regulariser", "gap", "c_sound_factor",
@@ -233,6 +235,8 @@ class RunParams:
               f"first wall row on the wall line), got {self.wall_offset:g}")
         check(self.wall_volume > 0.0, f"wall_volume: must be > 0 (a ratio to the fluid particle's), "
               f"got {self.wall_volume:g}")
+        check(self.wall_density in WALL_DENSITY,
+              f"wall_density: unknown {self.wall_density!r} (choose from {', '.join(WALL_DENSITY)})")
         check(self.laplacian in LAPLACIANS,
               f"laplacian: unknown {self.laplacian!r} (choose from {', '.join(LAPLACIANS)})")
         refused = model.refuse(self, ext) if model.refuse else None

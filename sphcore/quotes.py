@@ -407,12 +407,14 @@ def _(r):
         f"- **Lagrangian ASM is {pct(abs(1 - lag.a_over_eq32), 2)} {side} eq. (32)** (a/eq32 = "
         f"{lag.a_over_eq32:.5f}, rows at h/dx = {lag.hdx_label}). The eulerian column at the same h/dx = 2 gives "
         f"{'the same slip' if dev < 0.01 else 'a slip'} {agree(dev)} at h = "
-        f"{', '.join(frac(h) for h in hdx2.index)} (tak_question), so the departure from eq. (32) is a dx "
-        f"effect, not one of the particle motion.",
-        f"- **TAK's slip is a dx effect.** Lagrangian TAK, a = {num(lt.a, 5)}, is {num(lt.a / et.a, 2)} times "
+        f"{', '.join(frac(h) for h in hdx2.index)} (tak_question), so the departure from eq. (32), as the "
+        "linear extrapolation reads it, is a dx effect, not one of the particle motion (under other rulers it "
+        "moves: sec. VII below).",
+        f"- **TAK's wall slip, as the linear extrapolation reads it, is a dx effect.** Lagrangian TAK, a = {num(lt.a, 5)}, is {num(lt.a / et.a, 2)} times "
         f"eulerian TAK at h/dx = {et.hdx_label} (a = {num(et.a, 5)}); by the naive estimator, at h = {h_est}, "
         f"{num(naive('lagrangian', 2) / naive('eulerian', 512 / 15), 3)} times (slip_estimators). Its slip "
-        f"is (-gradP/mu) dx^2 g(h/dx), with g = {num(g2, 3)} at h/dx = 2 (tak_question below).",
+        f"is (-gradP/mu) dx^2 g(h/dx), with g = {num(g2, 3)} at h/dx = 2 (tak_question below). The bulk of the "
+        "flow does not see it: by the bulk fit lagrangian TAK over eulerian TAK is ASM's ratio (sec. VII below).",
         f"- **U0M keeps an O(h) term** (eq. 27): b = {num(u[0].b, 3)} (continuous), {num(u[1].b, 3)} (eulerian) "
         f"and {num(u[2].b, 3)} (lagrangian rows).",
         "- **No fit for continuous TAK, nor for TAKR.** " + _first_step_text(r),
@@ -636,7 +638,7 @@ def _(r):
     particles = (f"; the 2D particles give the row model's slip {agree(s['particles'] / s['rows'] - 1)}"
                  if np.isfinite(s["particles"]) else "")
     return "\n".join([
-        f"- **TAK's slip is a dx effect:** v = (-gradP/mu) dx^2 g(h/dx). The curves of every h collapse in panel "
+        f"- **TAK's wall slip (the linear extrapolation) is a dx effect:** v = (-gradP/mu) dx^2 g(h/dx). The curves of every h collapse in panel "
         f"(b), to {pct(spread, 1)} at each h/dx: g = {gs}.",
         "- **ASM's slip is an h effect** (eq. 32).",
         f"- **The particle motion does not cause it.** At h = {frac(h)}, h/dx = 2 the lagrangian TAK slip "
@@ -644,6 +646,109 @@ def _(r):
         f"{agree(s['rows'] / s['eulerian_2'] - 1)}. It is {num(s['rows'] / s['eulerian_far'], 2)} times the "
         f"eulerian slip at h/dx = 512/15 ({num(s['eulerian_far'], 3)} m/s).",
     ])
+
+
+# lagrangian_claims (sphcore.reports.claims) ---------------------------------------------------
+
+#: the estimators the README's claims table shows: the old ruler, the Shepard wall value, the headline
+CLAIMS_SHOWN = ("linear", "shepard", "bulk")
+
+
+def _claims(r):
+    from .reports import claims
+
+    ratios = r("reports/lagrangian_claims")
+    return claims, ratios, claims.matrix(ratios)
+
+
+def _three(row) -> str:
+    return " / ".join(num(row[f"median_{e}"], 3) for e in ("U0M", "ASM", "TAK"))
+
+
+@quote("claims_table")
+def _(r):
+    claims, _, mat = _claims(r)
+    rows = []
+    for candidate, group in mat.groupby("candidate", sort=False):
+        cells = {e: group[group.estimator == e] for e in CLAIMS_SHOWN}
+        if any(c.empty for c in cells.values()):
+            continue
+        hits = ", ".join(group[group.pattern == 1].estimator) or "none"
+        rows.append({"candidate": candidate, "state": group.state.iloc[0],
+                     **{e: _three(cells[e].iloc[0]) for e in CLAIMS_SHOWN}, "pattern under": hits})
+    return md_table(pd.DataFrame(rows))
+
+
+def _holds(mat, claim: str) -> tuple[list, list]:
+    """(candidates for which `claim` holds under every estimator, those under some only)."""
+    per = mat.groupby("candidate", sort=False)[claim]
+    return [c for c, v in per if v.all()], [c for c, v in per if v.any() and not v.all()]
+
+
+@quote("claims_findings")
+def _(r):
+    claims, ratios, mat = _claims(r)
+    hits = mat[mat.pattern == 1]
+    setting = mat[mat.candidate == claims.CANDIDATES[0].name].set_index("estimator")
+    lines = []
+    if hits.empty:
+        lines.append(f"- **No (candidate, estimator) pair of the {len(mat)} gives the whole pattern.**")
+    else:
+        cells = "; ".join(f"{c} (read by {', '.join(g.estimator)})" for c, g in hits.groupby("candidate", sort=False))
+        lines.append(f"- **The whole pattern appears in {len(hits)} of {len(mat)} (candidate, estimator) pairs:** "
+                     f"{cells}. None of them is the paper's setting.")
+    far = [e for e in setting.index if setting.loc[e, "TAK much larger"]]
+    near = [e for e in setting.index if not setting.loc[e, "TAK much larger"]]
+    lines.append(
+        f"- **The paper's setting depends on the ruler.** Rows at h/dx = 2 over the eulerian column at 512/15 "
+        f"(U0M / ASM / TAK): {_three(setting.loc['linear'])} by the linear extrapolation, "
+        f"{_three(setting.loc['naive'])} naive, {_three(setting.loc['quadratic'])} quadratic, "
+        f"{_three(setting.loc['shepard'])} by the Shepard wall value and {_three(setting.loc['bulk'])} by the "
+        f"bulk fit (the headline, docs/measurements.md). TAK is 'much larger' under {', '.join(far)} (the "
+        f"estimators that read the layers next to the wall) and not under {', '.join(near)}: its large ratio "
+        "is where the ruler reads the profile, not a slip of the flow.")
+    for claim, words in (("U0M up", "U0M larger"), ("ASM about the same", "ASM about the same"),
+                         ("TAK much larger", "TAK much larger")):
+        every, some = _holds(mat, claim)
+        lines.append(f"- **{words}** holds under every estimator for {len(every)} candidate(s)"
+                     f"{': ' + '; '.join(every) if every else ''}; under some estimators only for {len(some)}.")
+    changes = claims.disorder_changes(ratios)
+    if not changes.empty:
+        moved = changes[changes.changed == 1]
+        lines.append(f"- **Disorder** (a strip L1 = {', '.join(num(v, 2) for v in sorted(changes.L1.unique()))}, "
+                     f"{int(changes.seeds.min())} seeds, the 95 % interval of the mean): {len(moved)} of "
+                     f"{len(changes)} (candidate, estimator, extension, h) ratios lie outside their interval around "
+                     "the lattice's ratio over the same window.")
+        from . import slip
+
+        head = ratios[ratios.label.isin(list(claims.DISORDER)) & (ratios.estimator == slip.HEADLINE)]
+        spans = "; ".join(f"{row.candidate}, {row.extension} at h = {row.h_label}: R = {num(row.ratio, 3)} "
+                          f"({num(row.ratio_low, 3)} ... {num(row.ratio_high, 3)})" for row in head.itertuples())
+        if spans:
+            lines.append(f"- **Disorder by the headline ruler ({slip.HEADLINE})**, R with its 95 % interval: {spans}. "
+                         "An interval that spans 0 means these seeds do not resolve the bulk slip of a disordered "
+                         "strip: its frozen disorder moves the bulk profile by more than the slip.")
+    return "\n".join(lines)
+
+
+@quote("claims_eq32")
+def _(r):
+    from . import theory
+
+    claims, ratios, _ = _claims(r)
+    gradp, mu = _physics(r)
+    rows = ratios[(ratios.label == "lattice") & (ratios.extension == "ASM") & (ratios.state == "steady")]
+    sides = {"the rows (h/dx = 2)": "slip_lagrangian", "the eulerian column (512/15)": "slip_reference"}
+    parts = []
+    for where, column in sides.items():
+        cells = []
+        for e in claims.ESTIMATORS:
+            sub = rows[rows.estimator == e]
+            if not sub.empty:
+                eq32 = np.array([theory.asm_residual_slip(gradp, mu, h, _kernel()) for h in sub.h])
+                cells.append(f"{e} {num(float(np.median(sub[column].to_numpy() / eq32)), 3)}")
+        parts.append(f"{where}: {', '.join(cells)}")
+    return "; ".join(parts)
 
 
 # speed_vs_error (sphcore.reports.speed) --------------------------------------------------------

@@ -149,6 +149,56 @@ def test_summation_density_agrees_with_continuity_on_the_lattice():
     assert abs(summ.slip - cont.slip) < 1e-3 * abs(cont.slip)
 
 
+def test_walls_out_of_the_density_sum_leave_a_deficit_within_the_support_of_the_walls_only():
+    """summation_fluid: on the lattice rho_a = rho0 (1 - the walls' share of the lattice sum of W):
+    the particles farther than the support from both walls keep rho0 to rounding (the fluid sum
+    is the whole lattice sum), the nearest layer loses the wall rows' share; `summation` (walls
+    in the sum) gives the same rho0 - deficit structure the truncated sum leaves everywhere."""
+    p_all, _, with_walls = make("U0M", h=1 / 10, L1=0.5, density="summation")
+    _, _, fluid_only = make("U0M", h=1 / 10, L1=0.5, density="summation_fluid")
+    x2, dx = fluid_only.fluid.x2, fluid_only.lat.dx
+    reach = fluid_only.p.support * fluid_only.p.h  # the first wall row lies dx/2 beyond the wall line
+    near = np.minimum(x2, 1.0 - x2) + dx / 2 < reach * (1 - 1e-9)  # the cutoff of the truncated kernel
+    assert near.any() and (~near).any()
+    deficit = 1.0 - fluid_only.rho / with_walls.rho
+    first = np.isclose(x2, x2.min()) | np.isclose(x2, x2.max())
+    assert np.all(deficit[first] > 0.3) and np.all(deficit[first] < 0.5), deficit[first]  # measured 0.359
+    assert np.all(deficit[near] > 1e-12) and np.max(np.abs(deficit[~near])) < 1e-13
+
+
+def test_fixed_wall_density_holds_the_walls_at_the_reference_state():
+    """wall_density = fixed: p_w = p_bg and rho_w = rho0 at every evaluation, whatever the fluid
+    does (Adami's walls follow the fluid's pressure); on the undisturbed lattice both are that."""
+    _, _, fixed = make("ASM", wall_density="fixed", background_pressure=2.5)
+    _, _, adami = make("ASM", background_pressure=2.5)
+    for model in (fixed, adami):
+        perturb(model, seed=3)
+    assert np.all(fixed.wall_state[0] == 2.5) and np.all(fixed.wall_state[1] == fixed.rho0)
+    assert np.max(np.abs(adami.wall_state[1] - adami.rho0)) > 1e-4 * adami.rho0
+
+
+def test_fixed_wall_density_and_walls_out_of_the_sum_change_the_slip_by_what_they_change():
+    """On the lattice the fluid stays near rho0 and p_bg, so Adami's walls are nearly the fixed
+    ones: the same slip to 1e-4 of it (measured 6.9e-6 at t = 0.05 s: the compressible transient).
+    Walls out of the density sum leave the near-wall particles a density deficit of ~0.36 rho0
+    that pressure then acts on: the run records its state (it may diverge, and says so)."""
+    p = RunParams(scheme="lagrangian", model="wcsph", extension="U0M", h=1 / 10, hdx=2, L1=0.3, t_max=0.05,
+                  tol=1e-12, **PHYS)
+    adami, fixed = sphcore.run(p), sphcore.run(p.replace(wall_density="fixed"))
+    assert abs(fixed.slip - adami.slip) < 1e-4 * abs(adami.slip)
+    fluid_only = sphcore.run(p.replace(density="summation_fluid"))
+    assert fluid_only.stop_reason in ("t_max", "diverged") and np.isfinite(fluid_only.slip)
+    assert fluid_only.rho_dev_max > 0.3  # the near-wall deficit
+
+
+def test_the_wall_density_options_are_wcsph_options():
+    with pytest.raises(ParameterError, match="wall_density"):
+        sphcore.run(RunParams(scheme="lagrangian", model="particles", extension="U0M", h=0.1, hdx=2,
+                              wall_density="fixed"))
+    with pytest.raises(ParameterError, match="wall_density: unknown 'soft'"):
+        RunParams(scheme="lagrangian", model="wcsph", extension="U0M", h=0.1, hdx=2, wall_density="soft")
+
+
 # -- balances ---------------------------------------------------------------------------
 @pytest.mark.parametrize("ext, jitter", [("U0M", 0.0), ("ASM", 0.3), ("TAK", 0.0), ("ADAMI", 0.3), ("TAKC", 0.3)])
 def test_momentum_changes_by_the_body_force_and_the_wall_forces_and_mass_is_kept(ext, jitter):

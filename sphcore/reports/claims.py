@@ -75,6 +75,10 @@ CANDIDATES = (
     Candidate("disorder 0.1 dx", "jitter_0.1", "eulerian_window", "window", group="motion"),
     Candidate("disorder 0.3 dx", "jitter_0.3", "eulerian_window", "window", group="motion"),
     Candidate("WCSPH on the lattice", "wcsph", "eulerian_window", "window", group="motion"),
+    Candidate("WCSPH, walls at a fixed density", "wcsph_fixed_walls", "eulerian_window", "window",
+              group="wall points"),
+    Candidate("WCSPH, walls out of the density sum", "wcsph_fluid_sum", "eulerian_window", "window",
+              group="wall points"),
     Candidate("WCSPH, disorder 0.1 dx", "wcsph_jitter_0.1", "eulerian_window", "window", group="motion"),
     Candidate("WCSPH, disorder 0.3 dx", "wcsph_jitter_0.3", "eulerian_window", "window", group="motion"),
 )

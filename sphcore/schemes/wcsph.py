@@ -18,10 +18,13 @@ MomentumEquationPressureGradient), Morris's viscous term with the particles mode
 operator on u and on v (the extension's wall values, U_B for u and 0 for v; the
 regulariser), the body force -gradP/rho0 along x1, and, with ``density =
 continuity``, drho_a/dt = m sum_b (v_a - v_b) . grad_a W_ab; with ``density =
-summation``, rho_a = m sum_b W_ab over fluid and wall points at every new position.
-Wall points carry Adami, Hu & Adams 2012's pressure (PySPH's SolidWallPressureBC),
-the fluid's kernel average of p + rho_f g (x1_w - x1_f), and the density of that
-pressure. x1 is periodic.
+summation``, rho_a = m sum_b W_ab over fluid and wall points at every new position
+(``summation_fluid``: over the fluid alone, so that a particle near a wall has a
+density deficit, as when walls are left out of the density sum). Wall points carry
+Adami, Hu & Adams 2012's pressure (PySPH's SolidWallPressureBC), the fluid's kernel
+average of p + rho_f g (x1_w - x1_f), and the density of that pressure
+(``wall_density = adami``), or the reference state p_w = p_bg, rho_w = rho0
+(``fixed``, dummy particles of a fixed density). x1 is periodic.
 
 Time stepping: the `leapfrog` integrator's kick-drift-kick. kick(dt/2) adds dt/2
 times the rates of the last evaluation to u, v and (continuity) rho; drift(dt) moves
@@ -88,7 +91,9 @@ class WCSPHModel:
         self.gradp = scene.gradp
         self.u_scale = velocity_scale(scene)
         self.c0 = p.c_sound_factor * self.u_scale
-        self.summation = p.density == "summation"
+        self.summation = p.density in ("summation", "summation_fluid")
+        self.walls_in_sum = p.density == "summation"
+        self.fixed_walls = p.wall_density == "fixed"
         n = lat.n_particles
         if state is None:
             self.fluid = lat.copy_fluid()
@@ -161,12 +166,16 @@ class WCSPHModel:
                 nb.follow(self.fluid, self.wall_points, self.more, fluid_table=not fused)
             self.moved = self.drifted = False
             if self.summation:
-                self.rho[:] = self.rho0 * wc.gamma_scale * (nb.ff.gsum + nb.fw.gsum)
+                sums = nb.ff.gsum + nb.fw.gsum if self.walls_in_sum else nb.ff.gsum
+                self.rho[:] = self.rho0 * wc.gamma_scale * sums
         np.multiply(wc.c2, self.rho - wc.rho0, out=self.p_fluid)
         self.p_fluid += wc.p_bg
         pw, rhow, valu, valv = self.wall_state
         wk.wall_states(pw, rhow, valu, valv, self.wall_points, self.fluid.x1, self.fluid.u, self.v, self.rho,
                        self.p_fluid, nb.ws, grid, wc)
+        if self.fixed_walls:
+            pw.fill(wc.p_bg)
+            rhow.fill(wc.rho0)
         for inv, rho in ((self.inv, self.rho), (self.inv_w, rhow)):
             np.divide(1.0, rho, out=inv[0])
             np.multiply(inv[0], inv[0], out=inv[1])
@@ -323,7 +332,7 @@ register_model(Model("lagrangian", "wcsph", "weakly compressible SPH: u, v, rho,
                      "particles", build,
                      warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, L1=0.25, t_max=1e-3),
                      options=("jitter", "seed", "regulariser", "c_sound_factor", "background_pressure", "density",
-                              "cfl"),
+                              "wall_density", "cfl"),
                      # the pressure, both velocity components and continuity: ~2x the viscous step (calibrate_estimate)
                      **budget.rules(lambda p: particles.size(p, pair_work=2.0), bounds=acoustic_bound,
                                     own_check=check)))
