@@ -12,7 +12,7 @@ import json
 import pathlib
 from typing import Callable
 
-from . import io, plots, selection, tables, writing
+from . import io, plots, selection, slip, tables, writing
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,15 +60,18 @@ TABLES = {
         "(slip_estimators)."),
     "slip_estimators": Table(
         lambda runs: tables.slip_estimators_table(runs),
-        "The slip at each run's final state by three estimators: naive (u itself), linear and quadratic (the "
-        "deviation u - u*)",
-        ("scheme", "extension", "h_label", "hdx_label", "state", "naive", "linear", "quadratic", "bias_over_A_dx2",
-         "quadratic_over_linear"),
-        {"bias_over_A_dx2": ".4f", "quadratic_over_linear": ".4f"},
-        "state: the run's final state (stop_rule: eq. 18 met; first_step: after one step, no residual slip). "
-        "naive: 1.5 u0 - 0.5 u1 of the two nearest layers (biased by 0.75 A dx^2, A = -gradP/(2 mu), on "
-        "Poiseuille flow); linear: the same extrapolation of u - u* (the slip the runs report); quadratic: "
-        "(15 d0 - 10 d1 + 3 d2)/8 of d = u - u* over three layers. Continuous: the wall node."),
+        "The slip at each run's final state by every estimator of docs/measurements.md (the run files' "
+        "slip_<name>)",
+        ("scheme", "extension", "h_label", "hdx_label", "state", *slip.ESTIMATORS, "bias_over_A_dx2",
+         "quadratic_over_linear", "bulk_over_linear"),
+        {"bias_over_A_dx2": ".4f", "quadratic_over_linear": ".4f", "bulk_over_linear": ".4f"},
+        "state: the run's final state (stop_rule: eq. 18 met; first_step: after one step, no residual slip; "
+        "steady: the steady solve). naive: 1.5 u0 - 0.5 u1 of the two nearest layers (biased by 0.75 A dx^2, "
+        "A = -gradP/(2 mu), on Poiseuille flow); linear: the same extrapolation of u - u* (the slip the runs "
+        "report); quadratic: (15 d0 - 10 d1 + 3 d2)/8 of d = u - u* over three layers; first, first_dev: u and "
+        "u - u* of the nearest layer; shepard: the fluid's Shepard average of u - u* at the wall line; bulk: "
+        "the fit of u* + s to the layers 2h and more from the walls (the headline); flow: (Q - Q*)/width. "
+        "Continuous: the wall node."),
 }
 
 

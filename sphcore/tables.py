@@ -170,32 +170,25 @@ def laplacian_boundary_table(extensions_=("U0M", "ASM", "TAK", "TAKR"), powers=(
 
 def slip_estimators_table(ds: xr.Dataset) -> pd.DataFrame:
     """The slip of every run of `ds` at its final state (``state``, :func:`sphcore.selection.state`)
-    by the estimators of `sphcore.slip`, from its final profile: ``naive`` (u itself from two
-    layers), ``linear`` (the deviation u - u* from two layers: the reported slip) and
-    ``quadratic`` (the deviation from three layers); both walls averaged. The continuous scheme
-    reads its wall node (all three equal).
-    ``bias_over_A_dx2`` = (naive - linear)/(A dx^2), A = -gradP/(2 mu): 0.75 for Poiseuille."""
+    by every estimator of `sphcore.slip` (the run file's ``slip_<name>``, docs/measurements.md; NaN
+    where the file has none), both walls averaged; the continuous scheme reads its wall node.
+    ``bias_over_A_dx2`` = (naive - linear)/(A dx^2), A = -gradP/(2 mu): 0.75 for Poiseuille;
+    ``quadratic_over_linear`` and ``bulk_over_linear`` how far the ruler moves the slip."""
     rows = []
     for one in runs(ds):
-        x2, u, u_star = one["x2"].values, one["u"].values[-1], one["u_exact"].values
-        u_bottom = 0.0
-        u_top = float(one.attrs["u_top"]) if one.attrs["scene"] == "couette" else 0.0
-        layered = "slip_naive" in one
-        values = {}
-        for name, weights, deviation in (("naive", slip.LINEAR, False), ("linear", slip.LINEAR, True),
-                                         ("quadratic", slip.QUADRATIC, True)):
-            values[name] = (0.5 * sum(slip.slips(u, x2, u_star, u_bottom, u_top, weights, deviation))
-                            if layered else float(one["slip"]))
+        values = {name: float(one[f"slip_{name}"]) if f"slip_{name}" in one else math.nan for name in slip.ESTIMATORS}
         gradp, mu, dx = (float(one.attrs[k]) for k in ("gradp", "mu", "dx"))
         scale = -gradp / (2.0 * mu) * dx * dx
+        linear = values["linear"]
         rows.append({"scheme": str(one["scheme"].item()), "extension": str(one["extension"].item()),
                      "h": float(one["h"].item()), "h_label": fraction_label(float(one["h"].item())),
                      "hdx": float(one.attrs["hdx_requested"]),
                      "hdx_label": fraction_label(float(one.attrs["hdx_requested"])),
                      "stop_reason": one.attrs["stop_reason"], "state": state(one), "slip": float(one["slip"]),
                      **values,
-                     "bias_over_A_dx2": (values["naive"] - values["linear"]) / scale if scale else math.nan,
-                     "quadratic_over_linear": values["quadratic"] / values["linear"] if values["linear"] else math.nan})
+                     "bias_over_A_dx2": (values["naive"] - linear) / scale if scale else math.nan,
+                     "quadratic_over_linear": values["quadratic"] / linear if linear else math.nan,
+                     "bulk_over_linear": values["bulk"] / linear if linear else math.nan})
     table = pd.DataFrame(rows)
     return _ordered(table, ["hdx"])
 

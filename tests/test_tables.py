@@ -153,6 +153,29 @@ def test_first_step_slip_table_matches_eq_22_28_35_on_real_runs(tmp_path, gradp,
     assert set(table.extension) == {"U0M", "ASM", "TAK"}
 
 
+def test_slip_estimators_table_reads_every_estimator_of_the_run_files(tmp_path):
+    """One row per run, one column per estimator, each the file's slip_<name> (gradP = -3, mu = 1.7):
+    the naive bias is 0.75 A dx^2 on the lattice, the continuous wall node reads one value."""
+    from sphcore import slip
+
+    paths = []
+    for scheme, model, hdx in (("eulerian", "column", 8), ("lagrangian", "rows", 2), ("continuous", "column", 8)):
+        extra = {"model": model} if scheme == "lagrangian" else {}
+        r = sphcore.run(RunParams(scheme=scheme, extension="ASM", h=1 / 10, hdx=hdx, gradp=-3.0, mu=1.7,
+                                  integrator="steady", **extra))
+        paths.append(io.write(r, tmp_path / f"{scheme}.nc"))
+    table = tables.slip_estimators_table(selection.load_runs(paths)).set_index("scheme")
+    for scheme, path in zip(("eulerian", "lagrangian", "continuous"), paths):
+        ds = io.read(path)
+        for name in slip.ESTIMATORS:
+            want = float(ds[f"slip_{name}"]) if f"slip_{name}" in ds else math.nan
+            assert table.loc[scheme, name] == pytest.approx(want, rel=1e-15, nan_ok=True), (scheme, name)
+        assert table.loc[scheme, "state"] == "steady"
+    assert table.loc["lagrangian", "bias_over_A_dx2"] == pytest.approx(0.75, rel=1e-9)
+    assert table.loc["lagrangian", "bulk_over_linear"] == pytest.approx(
+        table.loc["lagrangian", "bulk"] / table.loc["lagrangian", "linear"], rel=1e-15)
+
+
 # -- the wall Laplacian (eq. 10-12) ---------------------------------------------------
 
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK", "TAKR"])
