@@ -716,9 +716,12 @@ def _(r):
     if not changes.empty:
         moved = changes[changes.changed == 1]
         lines.append(f"- **Disorder** (a strip L1 = {', '.join(num(v, 2) for v in sorted(changes.L1.unique()))}, "
-                     f"{int(changes.seeds.min())} seeds, the 95 % interval of the mean): {len(moved)} of "
-                     f"{len(changes)} (candidate, estimator, extension, h) ratios lie outside their interval around "
-                     "the lattice's ratio over the same window.")
+                     f"{int(changes.seeds.min())} seeds, the 95 % interval of the mean): the lattice's ratio over "
+                     f"the same window lies outside the disordered runs' interval in {len(moved)} of {len(changes)} "
+                     "(candidate, estimator, extension, h) cells"
+                     + (": " + "; ".join(f"{c}, {x} by {', '.join(g.estimator)}" for (c, x), g in
+                                         moved.groupby(["candidate", "extension"], sort=False)) if len(moved) else "")
+                     + ".")
         from . import slip
 
         head = ratios[ratios.label.isin(list(claims.DISORDER)) & (ratios.estimator == slip.HEADLINE)]

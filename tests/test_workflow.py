@@ -11,6 +11,7 @@ import hashlib
 import json
 import os
 import re
+import resource
 import shlex
 import shutil
 import signal
@@ -30,7 +31,11 @@ pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 CI_CONFIG = ROOT / "tests" / "config.ci.yaml"
-DAG_BUDGET_S = 240  # the whole DAG on 2 cores, numba cache cold
+#: the CPU seconds the whole DAG may take (numba cache cold; summed over every process it starts):
+#: CPU time, not wall time, so that a shared machine's load does not decide the test (the wall time
+#: is printed beside it); DAG_TIMEOUT_S only guards against a hang
+DAG_CPU_BUDGET_S = 600
+DAG_TIMEOUT_S = 1800
 CFG = yaml.safe_load(CI_CONFIG.read_text())
 PLAN = pipeline.load(CFG)
 EXP = PLAN.root  # results/ci
@@ -42,7 +47,7 @@ ATTRS = ("scene scheme extension kernel integrator stop_reason dt_bound h hdx hd
          "simulation_code").split()
 
 
-def snakemake(workdir, *args, config=CI_CONFIG, snakefile=ROOT / "Snakefile", timeout=DAG_BUDGET_S, replace=True):
+def snakemake(workdir, *args, config=CI_CONFIG, snakefile=ROOT / "Snakefile", timeout=DAG_TIMEOUT_S, replace=True):
     """Run snakemake on `workdir` (the config last: --configfile takes several values); `replace`:
     the config is complete in itself (--replace-workflow-config), not an override of config.yaml."""
     cmd = [sys.executable, "-m", "snakemake", *args, "--snakefile", str(snakefile), "--directory", str(workdir)]
@@ -106,16 +111,25 @@ def digests(folder: Path) -> dict:
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     workdir = tmp_path_factory.mktemp("pipeline")
-    t0 = time.perf_counter()
+    t0, cpu0, load = time.perf_counter(), _children_cpu(), os.getloadavg()[0]
     proc = snakemake(workdir, "all", "-j2")
-    elapsed = time.perf_counter() - t0
+    cost = {"wall_s": time.perf_counter() - t0, "cpu_s": _children_cpu() - cpu0, "load_before": load,
+            "load_after": os.getloadavg()[0]}
     assert proc.returncode == 0, proc.stderr[-4000:]
-    return workdir, elapsed, _out(proc)
+    return workdir, cost, _out(proc)
+
+
+def _children_cpu() -> float:
+    """User + system CPU seconds of the finished child processes (and theirs) of this process."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def test_whole_dag_runs_within_budget(built):
-    _, elapsed, _ = built
-    assert elapsed < DAG_BUDGET_S, f"snakemake -j2 all took {elapsed:.0f} s"
+    _, cost, _ = built
+    print(f"snakemake -j2 all: {cost['wall_s']:.0f} s wall, {cost['cpu_s']:.0f} s CPU, load "
+          f"{cost['load_before']:.1f} -> {cost['load_after']:.1f}")
+    assert cost["cpu_s"] < DAG_CPU_BUDGET_S, cost
 
 
 def test_the_terminal_shows_a_short_progress(built):
