@@ -21,8 +21,8 @@ side**, each set up as its competent user would:
   ~1e-6 u_max); only the particle properties the equations and the step use; periodic
   ghosts as deep as the scene needs (1 layer of radius_scale h for viscous, 2 for wcsph,
   whose wall pressure is evaluated on ghosts too); fixed h; and the neighbour search that
-  was fastest here, chosen by a trial run of every CPU NNPS of PySPH 1.0b2 in this same
-  benchmark (its table is in the report). At 1 thread PySPH gets the faster of its serial
+  was fastest here among those that give LinkedListNNPS's result, chosen by a trial run of
+  every CPU NNPS of PySPH 1.0b2 in this same benchmark (its table is in the report). At 1 thread PySPH gets the faster of its serial
   build and its OpenMP build on one thread.
 
 Secondary rows, labelled with what each side does: the identical kick-drift-kick scheme
@@ -180,13 +180,32 @@ def best_of(runs: list[dict]) -> dict:
     return min(ok, key=lambda r: r["ms"]) if ok else runs[0]
 
 
+#: a neighbour search counts as correct when both walls' slips after the trial equal LinkedListNNPS's
+#: to this fraction of u_max (rounding: ~1e-9 measured; PySPH 1.0b2's StratifiedSFCNNPS gives the
+#: wcsph scene's top wall a slip 0.012 u_max off after 40 steps, 0.013 after 200)
+NNPS_AGREEMENT = 1e-6
+
+
+def _wall_slips(peer: dict) -> np.ndarray:
+    snap = peer["snapshots"][-1]
+    return np.array([snap["slip_bottom"], snap["slip_top"]])
+
+
 def nnps_trial(scene: str, dt: float, regulariser: float, steps: int) -> tuple[str, int, list[dict]]:
-    """Every CPU NNPS of PySPH with its leap-frog at 1 thread, then the fastest serial (threads 0)
-    too: (the fastest NNPS, its faster thread mode, the trial's rows)."""
+    """Every CPU NNPS of PySPH with its leap-frog at 1 thread, each checked against LinkedListNNPS
+    (NNPS_AGREEMENT), then the fastest correct one serial (threads 0) too: (the fastest correct
+    NNPS, its faster thread mode, the trial's rows)."""
     rows = []
     for name in NNPS:
         r = run_pysph(scene, 1, steps, dt, regulariser, nnps=name)
         rows.append({"nnps": name, "threads": 1, **r})
+    reference = next(r for r in rows if r["nnps"] == "ll" and "error" not in r)
+    u_max = abs(sphcore_params(scene, regulariser, 1).gradp) / (8 * sphcore_params(scene, regulariser, 1).mu)
+    for r in rows:
+        if "error" not in r:
+            r["wall_slip_diff"] = float(np.max(np.abs(_wall_slips(r["peer"]) - _wall_slips(reference["peer"]))) / u_max)
+            if r["wall_slip_diff"] > NNPS_AGREEMENT:
+                r["error"] = f"wrong result: a wall slip {r['wall_slip_diff']:.2g} u_max off LinkedListNNPS's"
     fastest = min((r for r in rows if "error" not in r), key=lambda r: r["ms"])["nnps"]
     serial = run_pysph(scene, 0, steps, dt, regulariser, nnps=fastest)
     rows.append({"nnps": fastest, "threads": 0, **serial})
@@ -264,7 +283,7 @@ def table(res: dict, steps: int, repeats: int, regulariser: float, trial_steps: 
         "",
         "sphcore: `sphcore.run` (kick-drift-kick, 2 evaluations per step from one tabulation, measurements "
         "included). PySPH: LeapFrogIntegrator + LeapFrogStep (1 evaluation per step), minimal properties, ghosts "
-        "as deep as the scene needs, fixed h, the fastest NNPS of the trial below.",
+        "as deep as the scene needs, fixed h, the fastest NNPS of the trial below that gives LinkedListNNPS's result.",
         "",
         "| scene | threads | sphcore ms/step | PySPH ms/step | PySPH / sphcore | PySPH setup | load (sphcore) "
         "| load (PySPH) | slip diff / u_max | max profile diff / u_max |",
@@ -335,7 +354,8 @@ def table(res: dict, steps: int, repeats: int, regulariser: float, trial_steps: 
               "| scene | NNPS | threads (0: serial build) | ms/step | load |", "|---|---|---|---|---|"]
     for scene, s in res.items():
         for r in s["trial"]:
-            ms = f"failed: {r['error']}" if "error" in r else f"{r['ms']:.1f}"
+            ms = f"{r['ms']:.1f}, not used: {r['error']}" if "ms" in r and "error" in r else (
+                f"failed: {r['error']}" if "error" in r else f"{r['ms']:.1f}")
             load = fmt_load(r["load"]) if "load" in r else "-"
             lines.append(f"| {scene} | {r['nnps']} | {r['threads']} | {ms} | {load} |")
     return "\n".join(lines) + "\n"
