@@ -276,6 +276,20 @@ def test_a_candidate_is_never_set_against_a_reference_in_another_state():
     assert claims.ratios_table(table).empty
 
 
+def test_a_candidate_whose_runs_diverged_stays_in_the_matrix_with_its_state():
+    """WCSPH with the walls out of the density sum diverges at the paper's values: the matrix keeps
+    the candidate, in state 'diverged', with no ratio and no claim, instead of dropping it."""
+    table = _claims_table({"lattice": {"U0M": 1.2}, "wcsph_fluid_sum": {"U0M": 1.0}})
+    table.loc[table.label == "wcsph_fluid_sum", "state"] = "diverged"
+    table.loc[(table.label == "wcsph_fluid_sum") & (table.h == 0.05) & (table.extension == "ASM"), "state"] = "window"
+    mat = claims.matrix(claims.ratios_table(table))
+    rows = mat[mat.candidate == "WCSPH, walls out of the density sum"]
+    assert len(rows) == len(claims.ESTIMATORS)
+    assert set(rows.state) == {"diverged, window"} or set(rows.state) == {"diverged"}
+    assert rows.median_U0M.isna().all() and (rows[["U0M up", "ASM about the same", "TAK much larger"]] == 0).all().all()
+    assert not mat[mat.candidate != "WCSPH, walls out of the density sum"].median_U0M.isna().any()
+
+
 def test_the_matched_distance_view_needs_no_estimator(tmp_path):
     """Steady rows (h/dx = 2) against the steady eulerian column (512/15) at h = 1/20, gradP = -3, mu = 1.3:
     at the same distance from the wall the rows' deviation u - u* lies a little above the column's, by

@@ -131,6 +131,7 @@ def ratios_table(table: pd.DataFrame) -> pd.DataFrame:
     for cand in CANDIDATES:
         ref_all = table[(table.label == cand.reference) & (table.state == cand.state)]
         for name, mine in _variants(table, cand):
+            rows += _not_in_state(name, cand, mine[mine.state != cand.state], ref_all)
             mine = mine[mine.state == cand.state]
             for ext in EXTENSIONS:
                 lag_ext = cand.tak_as if (cand.tak_as and ext == "TAK") else ext
@@ -155,6 +156,23 @@ def ratios_table(table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _not_in_state(name: str, cand: Candidate, runs: pd.DataFrame, ref_all: pd.DataFrame) -> list[dict]:
+    """Rows without a ratio (NaN) for a candidate's runs that ended in another state than the
+    candidate's (a diverged WCSPH run), where the reference exists: the matrix then shows the
+    candidate with that state instead of leaving it out."""
+    rows = []
+    for r in runs.itertuples():
+        ext = "TAK" if cand.tak_as and r.extension == cand.tak_as else r.extension
+        if ext not in EXTENSIONS or not np.isclose(ref_all.h, r.h, rtol=1e-9).any():
+            continue
+        rows += [{"candidate": name, "label": cand.label, "group": cand.group, "estimator": e, "state": r.state,
+                  "extension": ext, "lagrangian_extension": r.extension, "h": r.h,
+                  "h_label": selection.fraction_label(r.h), "L1": r.L1, "seeds": 1, "slip_lagrangian": math.nan,
+                  "slip_reference": math.nan, "ratio": math.nan, "ratio_low": math.nan, "ratio_high": math.nan}
+                 for e in ESTIMATORS]
+    return rows
+
+
 def claims(medians: dict) -> dict:
     """Which of the paper's three claims the medians {U0M, ASM, TAK} of R show, and all three."""
     out = {"U0M up": medians["U0M"] >= 1 + UP, "ASM about the same": abs(medians["ASM"] - 1) <= SAME,
@@ -174,7 +192,7 @@ def matrix(ratios: pd.DataFrame) -> pd.DataFrame:
         if len(medians) < len(EXTENSIONS):
             continue
         hs = sorted(group.h.unique())
-        rows.append({"candidate": candidate, "estimator": e, "state": group.state.iloc[0],
+        rows.append({"candidate": candidate, "estimator": e, "state": ", ".join(dict.fromkeys(group.state)),
                      "group": group.group.iloc[0], **{f"median_{x}": medians[x] for x in EXTENSIONS},
                      "h_range": f"{selection.fraction_label(hs[-1])} .. {selection.fraction_label(hs[0])}",
                      "seeds": int(group.seeds.max()), **{k: int(v) for k, v in claims(medians).items()}})
