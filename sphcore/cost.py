@@ -15,7 +15,7 @@ from .errors import ParameterError
 #: Rough costs on the project's 2-core machine (one thread, the machine shared with other work),
 #: measured with benchmarks/calibrate_estimate.py; good to a factor of about 2.
 SECONDS_PER = {
-    "band": 1.1e-9,  # one band entry of an explicit Euler step of a column (euler_chunk)
+    "band": 4.0e-9,  # one band entry of an explicit Euler step of a column (euler_chunk)
     "band_lu": 5.0e-9,  # the banded LU of the implicit and steady solves: per unknown x (half band)^2
     "pair": 1.2e-8,  # one particle pair of one evaluation (particle_loops.evaluate)
     "term": 2.0e-8,  # one lattice term of the row model (rows.lattice_sum)
