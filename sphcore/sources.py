@@ -13,8 +13,10 @@ import pathlib
 PACKAGE = pathlib.Path(__file__).resolve().parent
 #: the post-processing modules: editing them redraws the products and reruns no simulation
 POST_FILES = ("plots.py", "selection.py", "tables.py", "writing.py", "products.py", "pipeline.py", "sources.py")
-#: code that makes neither a run nor a product: the numbers quoted in the prose (docs/quotes.md)
-PROSE_FILES = ("quotes.py",)
+#: code whose edits change no run file and no product: the numbers quoted in the prose
+#: (docs/quotes.md) and the cost estimate (docs/cli.md, "What a run costs"), which only decides
+#: refusals, notes and a cluster job's requests
+UNHASHED = ("quotes.py", "cost.py")
 REPORTS = "reports"  # the folder of the report modules
 
 
@@ -31,7 +33,7 @@ def hashes() -> dict:
     """SHA-256 (16 hex digits) of the simulation code ("sim": every sphcore module but the
     post-processing and report ones), the post-processing code ("post") and the report code
     ("report"), as the sources are on disk when first asked (once per process)."""
-    files = sorted(p for p in PACKAGE.rglob("*.py") if p.name not in PROSE_FILES)
+    files = sorted(p for p in PACKAGE.rglob("*.py") if p.name not in UNHASHED)
     post = [p for p in files if p.name in POST_FILES and p.parent == PACKAGE]
     report = [p for p in files if p.relative_to(PACKAGE).parts[0] == REPORTS]
     sim = [p for p in files if p not in post and p not in report]
