@@ -10,6 +10,7 @@
 # workflow/schemas/config.schema.yaml, then every run through sphcore.RunParams), plans the run
 # files, finds the runs not made yet and the jobs that make them, and the products; the rules
 # below only hand that plan to Snakemake.
+import copy
 import os
 import sys
 
@@ -23,6 +24,13 @@ min_version("9.0")
 # the workflow's own config, wherever the working directory is (--directory); a --configfile
 # overrides it key by key (a config complete in itself: add --replace-workflow-config)
 configfile: f"{workflow.basedir}/config.yaml"
+
+
+# a config complete in itself (`standalone: true`) stands without config.yaml: what
+# --replace-workflow-config does, which Snakemake does not pass on to a cluster's job steps
+if workflow.config_settings.overwrite_config.get("standalone"):
+    config.clear()
+    config.update(copy.deepcopy(workflow.config_settings.overwrite_config))
 
 
 # every job imports the sphcore of this checkout, the one the source hashes cover

@@ -2,6 +2,7 @@
 # every figure and table; 26 runs) in about a minute on 2 cores. Not the paper's
 # parameters on purpose (gradp, mu), so that nothing downstream may assume them.
 experiment: ci          # results/ci/
+standalone: true        # complete in itself: config.yaml is not merged under it, on a cluster node too
 
 physics:
   scene: poiseuille

@@ -190,7 +190,8 @@ def test_every_run_file_meets_the_data_contract(built):
         assert (ds.attrs["scheme"], ds.attrs["extension"], ds.attrs["integrator"]) == (p.scheme, p.extension,
                                                                                          p.integrator)
         assert ds.attrs["gradp"] == (0.0 if p.scene == "couette" else p.gradp) and ds.attrs["mu"] == p.mu
-        assert io.run_params(ds.attrs).replace(threads=1) == p.replace(threads=1)  # the path's key is its run
+        # the path's key is its run, as the file records it (a couette run has no gradient)
+        assert io.run_params(ds.attrs).replace(threads=1) == io.as_recorded(p).replace(threads=1)
     for job in PLAN.jobs().values():  # one log and one benchmark per job, the log listing each run's command
         log = (workdir / job.log).read_text()
         assert log.count("$ python -m sphcore run") == len(job.runs) and all(p in log for p in job.runs)
@@ -221,6 +222,8 @@ def test_slip_fits_table_one_row_per_scheme_and_extension(built):
     rows = set(zip(table.scheme, table.extension))
     wanted = {(s, e) for s in CFG["tables"]["slip_fits"]["hdx"] for e in CFG["tables"]["slip_fits"]["extensions"]
               if e in CFG[s]["extensions"]} - {("continuous", "TAK")}  # TAK: first step only
+    # TAKR started from u* meets eq. (18) at its first step: no residual slip to fit
+    wanted = {(s, e) for s, e in wanted if e != "TAKR"}
     assert rows == wanted and len(table) == len(rows)
     asm = table[(table.extension == "ASM") & (table.scheme != "lagrangian")]
     # eq. (32) at gradp -4, mu 1.1; the eulerian column at h/dx = 6 sits 3.5 % below it (a dx^2/h^2 effect)
@@ -402,7 +405,8 @@ def test_every_readme_snippet_runs_and_selects_what_it_says(built, tmp_path):
     assert {str(Path(p).relative_to(workdir)) for p in names["grid"].path.values} == grid
     euler = names["euler"]
     assert sorted(euler.h.values) == sorted(pipeline.number(h, "h") for h in CFG["eulerian"]["h"])  # one per h
-    assert set(euler.integrator.values) == {"euler"} and set(euler.hdx.values) == {6.0}
+    # levels selected by value become scalar coordinates of the selection
+    assert set(np.atleast_1d(euler.integrator.values)) == {"euler"} and set(np.atleast_1d(euler.hdx.values)) == {6.0}
     assert set(names["profiles"]) == {f"eulerian_h{io.label(h)}_hdx6" for h in euler.h.values}
     assert all(g.sizes["run"] == 1 and g.u.ndim == 3 for g in names["profiles"].values())
     assert names["one"].attrs["scheme"] == "eulerian" and names["one"].attrs["integrator"] == "euler"
@@ -410,11 +414,12 @@ def test_every_readme_snippet_runs_and_selects_what_it_says(built, tmp_path):
     (tmp_path / "my.yaml").write_text(config)
     dry, real = explore.strip().splitlines()
     assert shlex.split(real.split("#")[0]) == [w.replace("-n", "-j2") for w in shlex.split(dry.split("#")[0])]
-    proc = _shell(dry + " -p", tmp_path)  # the whole paper at mu = 1: its dry run, not the 1012 runs
+    proc = _shell(dry.split("#")[0] + " -p", tmp_path)  # the whole paper at mu = 1: its dry run, not its runs
     assert proc.returncode == 0, _out(proc)[-3000:]
     made = made_runs(_out(proc))
     paper = pipeline.load(yaml.safe_load((ROOT / "config.yaml").read_text()))
-    assert len(made) == len(paper.runs) and all(p.startswith("results/mu1/runs/") for p in made)
+    made_by_all = set(paper.outputs()) & set(paper.runs)  # the on-demand products' runs left out
+    assert len(made) == len(made_by_all) and all(p.startswith("results/mu1/runs/") for p in made), (len(made), len(made_by_all))
     assert {pipeline.load({**paper.config, "experiment": "mu1", "physics": {**paper.physics, "mu": 1.0}}).runs[p].mu
             for p in made} == {1.0}
 

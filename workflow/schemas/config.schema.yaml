@@ -157,6 +157,13 @@ type: object
 additionalProperties: false
 required: [experiment, physics, continuous, eulerian, lagrangian, figures, tables]
 properties:
+  standalone:
+    type: boolean
+    default: false
+    description: >-
+      true: the config is complete in itself, and config.yaml is not merged under it (what
+      --replace-workflow-config does; a cluster's job steps are not given that flag, so a config
+      run that way says it here)
   experiment:
     type: string
     pattern: '^[A-Za-z0-9][A-Za-z0-9_.-]*$'
