@@ -51,10 +51,9 @@ CONDA = DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method
 PYTHON = "python" if CONDA else sys.executable
 # the runs to make (missing, damaged, made by other simulation code; a run made already is never
 # made again) and their jobs; a job's own Snakemake process on a cluster node checks only its runs
-if workflow.is_main_process:
-    TARGETS = None
-else:
-    TARGETS = pipeline.runs_of_jobs(PLAN, {spec.rulename for spec in workflow.dag_settings.target_jobs})
+# (a job step that is not told its target jobs checks every run: slower, the same jobs for its own runs)
+TARGET_JOBS = None if workflow.is_main_process else getattr(getattr(workflow, "dag_settings", None), "target_jobs", None)
+TARGETS = pipeline.runs_of_jobs(PLAN, {spec.rulename for spec in TARGET_JOBS}) if TARGET_JOBS else None
 JOBS = PLAN.jobs(pipeline.check_runs(PLAN, code=HASH["sim"], paths=TARGETS))
 
 
