@@ -420,8 +420,8 @@ def test_every_readme_snippet_runs_and_selects_what_it_says(built, tmp_path):
     paper = pipeline.load(yaml.safe_load((ROOT / "config.yaml").read_text()))
     made_by_all = set(paper.outputs()) & set(paper.runs)  # the on-demand products' runs left out
     assert len(made) == len(made_by_all) and all(p.startswith("results/mu1/runs/") for p in made), (len(made), len(made_by_all))
-    assert {pipeline.load({**paper.config, "experiment": "mu1", "physics": {**paper.physics, "mu": 1.0}}).runs[p].mu
-            for p in made} == {1.0}
+    mu1 = pipeline.load({**paper.config, "experiment": "mu1", "physics": {**paper.physics, "mu": 1.0}})
+    assert {mu1.runs[p].mu for p in made} == {1.0}
 
     repo = tmp_path / "repo"
     shutil.copytree(ROOT / "results" / "paper", repo / "results" / "paper",
