@@ -69,7 +69,7 @@ def _committed(rev: str, folder: pathlib.Path) -> dict:
         return subprocess.run(["git", *args], cwd=folder, capture_output=True, text=True, check=True).stdout
 
     prefix = git("rev-parse", "--show-prefix").strip()
-    names = git("ls-tree", "-r", "--name-only", rev, "--", ".").split()
+    names = git("ls-tree", "-r", "--name-only", "--full-name", rev, "--", ".").split()
     return {pathlib.PurePosixPath(name).relative_to(prefix.rstrip("/")) if prefix else pathlib.PurePosixPath(name):
             pd.read_csv(io_text.StringIO(git("show", f"{rev}:{name}")), comment="#")
             for name in names if name.endswith(".csv")}
