@@ -679,12 +679,6 @@ def _(r):
     return md_table(pd.DataFrame(rows))
 
 
-def _holds(mat, claim: str) -> tuple[list, list]:
-    """(candidates for which `claim` holds under every estimator, those under some only)."""
-    per = mat.groupby("candidate", sort=False)[claim]
-    return [c for c, v in per if v.all()], [c for c, v in per if v.any() and not v.all()]
-
-
 @quote("claims_findings")
 def _(r):
     claims, ratios, mat = _claims(r)
@@ -709,7 +703,7 @@ def _(r):
         "is where the ruler reads the profile, not a slip of the flow.")
     for claim, words in (("U0M up", "U0M larger"), ("ASM about the same", "ASM about the same"),
                          ("TAK much larger", "TAK much larger")):
-        every, some = _holds(mat, claim)
+        every, some = claims.holds(mat, claim)
         lines.append(f"- **{words}** holds under every estimator for {len(every)} candidate(s)"
                      f"{': ' + '; '.join(every) if every else ''}; under some estimators only for {len(some)}.")
     changes = claims.disorder_changes(ratios)

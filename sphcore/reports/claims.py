@@ -240,6 +240,12 @@ def asm_against_eq32(table: pd.DataFrame, gradp: float, mu: float, moments) -> p
 
 # -- what holds --------------------------------------------------------------------------------
 
+def holds(mat: pd.DataFrame, claim: str) -> tuple[list, list]:
+    """(the candidates for which `claim` holds under every estimator, those under some only)."""
+    per = mat.groupby("candidate", sort=False)[claim]
+    return [c for c, v in per if v.all()], [c for c, v in per if v.any() and not v.all()]
+
+
 def findings(mat: pd.DataFrame) -> list[str]:
     """The conclusions the matrix supports, as sentences: the (candidate, estimator) cells that show
     the whole pattern, and per claim the candidates for which it holds under every estimator, under
@@ -252,10 +258,8 @@ def findings(mat: pd.DataFrame) -> list[str]:
         cells = "; ".join(f"{c} read by {', '.join(g.estimator)}" for c, g in hits.groupby("candidate", sort=False))
         lines.append(f"The whole pattern appears for {len(hits)} of {len(mat)} (candidate, estimator) pairs: {cells}.")
     for claim in ("U0M up", "ASM about the same", "TAK much larger"):
-        per = mat.groupby("candidate", sort=False)[claim]
-        every = [c for c, v in per if v.all()]
-        some = [f"{c} ({', '.join(mat[(mat.candidate == c) & (mat[claim] == 1)].estimator)})"
-                for c, v in per if v.any() and not v.all()]
+        every, partly = holds(mat, claim)
+        some = [f"{c} ({', '.join(mat[(mat.candidate == c) & (mat[claim] == 1)].estimator)})" for c in partly]
         lines.append(f"'{claim}' holds under every estimator for: {', '.join(every) or 'no candidate'}; "
                      f"under some estimators only for: {'; '.join(some) or 'no candidate'}.")
     return lines
