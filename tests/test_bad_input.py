@@ -498,12 +498,14 @@ def test_api_support_wider_than_the_channel():
 # -- size and time: params.estimate ---------------------------------------------------------
 
 def test_a_long_run_says_what_it_will_cost_before_it_starts(capsys, tmp_path):
-    """The ~9 h start-up run at h = 1e-3: one note line on stderr before any work."""
+    """The start-up run at h = 1e-3 (hours to days, by the band model): one note line on stderr before any
+    work, in the unit that suits its length."""
     args = cli._run_parser().parse_args(["--scheme", "eulerian", "--extension", "ASM", "--h", "1e-3", "--hdx", "20",
                                          "--scene", "poiseuille_startup", "--out", str(tmp_path / "run.nc")])
     params, _ = cli._prepare(args, "sphcore run")
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("sphcore run: note: ") and " h " in err[0], err
+    assert len(err) == 1 and err[0].startswith("sphcore run: note: ") and " may take about " in err[0], err
+    assert " h " in err[0] or " days " in err[0], err
     assert "20000 unknowns x 123 band entries" in err[0] and "11904000 steps" in err[0]
     assert params_module.estimate(params).seconds > 3600
     assert list(tmp_path.iterdir()) == []
