@@ -138,3 +138,48 @@ def test_no_result_is_typed_by_hand_in_the_results_sections_and_the_captions():
 def test_bare_numbers_sees_only_what_is_outside_the_quotes():
     text = "u = 0.0023 m/s <!-- quote:x -->1.8e-3<!-- /quote:x --> at 3e-8, h = 1/20, 26 steps, v1.2.3"
     assert quotes.bare_numbers(text, ".md") == ["0.0023", "3e-8"]
+
+
+# -- the README's benchmark lines: typed from their reports, checked against them ---------------
+
+#: a decimal number as the prose prints it, a ratio's trailing x and a full stop allowed ("7.8x", "2.0-2.3x")
+PRINTED = re.compile(r"(?<![\w.])(?:\d+\.\d+(?:e[-+]?\d+)?|\d+e[-+]?\d+)(?=x?(?!\w|\.\d))")
+#: any number of a report: its integers too (pair counts, table slots)
+REPORTED = re.compile(r"(?<![\w.])\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w])")
+
+
+def _rounds_to(printed: str, values) -> bool:
+    """Some value of `values` prints as `printed` at its digits (half a unit of its last digit)."""
+    mantissa, _, exponent = printed.partition("e")
+    half_unit = 0.5 * 10.0 ** (int(exponent or 0) - len(mantissa.partition(".")[2]))
+    return any(abs(v - float(printed)) <= half_unit * (1 + 1e-9) for v in values)
+
+
+def _benchmark_bullets(readme: str) -> list[tuple[str, str]]:
+    section = _section(readme, "## Benchmarks")
+    bullets = re.split(r"\n- ", section)[1:]
+    named = [(re.search(r"results/reports/(bench_\w+)\.md", b), b) for b in bullets]
+    assert all(m for m, _ in named), "a Benchmarks bullet that names no results/reports/bench_*.md"
+    return [(m.group(0), b) for m, b in named]
+
+
+def test_the_readme_benchmark_numbers_are_those_of_their_reports():
+    """The benchmarks write Markdown reports (results/reports/bench_*.md), not the pipeline's CSVs:
+    each README bullet names its report, and every decimal number it prints is a number of that
+    report at the bullet's digits, so a number edited by hand, or a report rerun under it, fails."""
+    off = {}
+    for report, bullet in _benchmark_bullets((ROOT / "README.md").read_text()):
+        values = [float(v) for v in REPORTED.findall((ROOT / report).read_text())]
+        if missing := [x for x in PRINTED.findall(bullet) if not _rounds_to(x, values)]:
+            off[report] = missing
+    assert not off, off
+
+
+def test_a_benchmark_number_edited_by_hand_fails():
+    report, bullet = _benchmark_bullets((ROOT / "README.md").read_text())[0]
+    values = [float(v) for v in REPORTED.findall((ROOT / report).read_text())]
+    printed = PRINTED.findall(bullet)[0]
+    assert _rounds_to(printed, values)
+    wrong = f"{float(printed) * 1.7:.{len(printed.partition('e')[0].partition('.')[2])}f}"
+    assert not _rounds_to(wrong, values), (printed, wrong)
+    assert _rounds_to("2.0", [2.04]) and not _rounds_to("2.0", [2.06]) and _rounds_to("3.1e6", [3110400])
