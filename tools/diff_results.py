@@ -8,8 +8,11 @@ Reads every CSV under {tables,reports}/ of both folders (an experiment's folder,
 matches rows by their non-numeric columns (scheme, extension, case,
 ...) and the run parameters h, hdx, and compares every column both have:
 numbers to a relative tolerance (default 1e-9: what a change of summation order
-moves), text exactly. Timing columns (wall time, build time, memory, benchmark
-seconds, the Pareto flag that depends on them) are left out. Prints one line per
+moves) of the larger of the two values or of the column's largest magnitude, so that
+round-off near zero is not a difference (a rerun on another machine turned a Couette slip of
+5.6e-19 into 2.8e-19 where the column holds slips up to 0.045), text exactly.
+Timing columns (wall, build and total time, memory, benchmark seconds, the Pareto
+flag that depends on them) are left out. Prints one line per
 difference and a summary; exits 1 if any table differs, 0 otherwise.
 """
 from __future__ import annotations
@@ -23,7 +26,7 @@ import sys
 import numpy as np
 import pandas as pd
 
-TIMINGS = {"wall_time_s", "build_time_s", "peak_memory_mb", "bench_s", "max_rss_mb", "pareto"}
+TIMINGS = {"wall_time_s", "build_time_s", "total_time_s", "peak_memory_mb", "bench_s", "max_rss_mb", "pareto"}
 KEYS = ("scheme", "extension", "integrator", "case", "model", "scene", "stop_reason", "h", "hdx", "p", "c_visc",
         "hdx_requested", "dx")
 
@@ -48,7 +51,9 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, name: str, rtol: float) -> lis
         a, b = old.loc[common_rows, column], new.loc[common_rows, column]
         if pd.api.types.is_numeric_dtype(a) and pd.api.types.is_numeric_dtype(b):
             x, y = a.to_numpy(float), b.to_numpy(float)
-            same = np.isclose(x, y, rtol=rtol, atol=0.0) | (np.isnan(x) & np.isnan(y))
+            # round-off near zero is no difference: a value is compared to the column's largest too
+            scale = np.nanmax(np.abs(np.concatenate([x, y]))) if np.isfinite(x).any() or np.isfinite(y).any() else 0.0
+            same = np.isclose(x, y, rtol=rtol, atol=rtol * scale) | (np.isnan(x) & np.isnan(y))
             if not same.all():
                 i = int(np.argmax(~same))
                 worst = float(np.nanmax(np.abs(x - y) / np.maximum(np.abs(x), 1e-300)))
