@@ -376,13 +376,13 @@ def test_every_readme_snippet_runs_and_selects_what_it_says(built, tmp_path):
     """The README's fenced blocks, in order: the command line, the Python API, reading all runs
     (on this config's runs: results/ci, h/dx 6 for 512/15), an experiment of one's own (its dry
     run, from another working directory) and the reproduction check (in a git repository of the
-    committed tables, with one number changed)."""
+    committed tables, with one number changed) and the seconds per study of the Results."""
     import warnings
 
     workdir, _, _ = built
     blocks = readme_blocks()
-    assert [lang for lang, _ in blocks] == ["sh", "python", "python", "yaml", "sh", "sh"]
-    cli, api, runs, config, explore, reproduce = (code for _, code in blocks)
+    assert [lang for lang, _ in blocks] == ["sh", "python", "python", "yaml", "sh", "sh", "python"]
+    cli, api, runs, config, explore, reproduce, cost = (code for _, code in blocks)
 
     for line in cli.splitlines():
         proc = _shell(line, tmp_path)
@@ -410,6 +410,14 @@ def test_every_readme_snippet_runs_and_selects_what_it_says(built, tmp_path):
     assert set(names["profiles"]) == {f"eulerian_h{io.label(h)}_hdx6" for h in euler.h.values}
     assert all(g.sizes["run"] == 1 and g.u.ndim == 3 for g in names["profiles"].values())
     assert names["one"].attrs["scheme"] == "eulerian" and names["one"].attrs["integrator"] == "euler"
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", io.StaleRunsWarning)
+        exec(cost.replace('"results/paper/runs"', repr(str(workdir / EXP / "runs"))), names)
+    seconds = names["seconds"].to_series()
+    assert set(seconds.index) == {PLAN.origin[p][0] for p in set(PLAN.outputs()) & set(PLAN.runs)} and (seconds > 0).all(), seconds
+    ds = names["ds"]
+    assert np.isclose(seconds.sum(), float(ds.wall_time_s.sum() + ds.build_time_s.sum()))
 
     (tmp_path / "my.yaml").write_text(config)
     dry, real = explore.strip().splitlines()
