@@ -320,7 +320,7 @@ def plot_matrix(mat: pd.DataFrame):
     cbar = fig.colorbar(image, ax=axes[:3], location="bottom", shrink=0.5, pad=0.9 / (0.36 * len(cands) + 2.6),
                         aspect=40)
     cbar.set_label("log10 R, R = median over h of slip lagrangian / slip reference (same estimator, same state); "
-                   "grey: R <= 0")
+                   "grey: R <= 0, or no ratio (nan: the run diverged)")
     fig.suptitle("The paper's sec. VII claims: candidate causes x slip estimators (frame: the claim holds)",
                  fontsize=11)
     return fig
