@@ -415,7 +415,8 @@ def test_every_readme_snippet_runs_and_selects_what_it_says(built, tmp_path):
         warnings.simplefilter("ignore", io.StaleRunsWarning)
         exec(cost.replace('"results/paper/runs"', repr(str(workdir / EXP / "runs"))), names)
     seconds = names["seconds"].to_series()
-    assert set(seconds.index) == {PLAN.origin[p][0] for p in set(PLAN.outputs()) & set(PLAN.runs)} and (seconds > 0).all(), seconds
+    studies = {PLAN.origin[p][0] for p in set(PLAN.outputs()) & set(PLAN.runs)}
+    assert set(seconds.index) == studies and (seconds > 0).all(), seconds
     ds = names["ds"]
     assert np.isclose(seconds.sum(), float(ds.wall_time_s.sum() + ds.build_time_s.sum()))
 
@@ -449,6 +450,23 @@ def test_every_readme_snippet_runs_and_selects_what_it_says(built, tmp_path):
     assert _shell(status_line, repo).stdout.strip() == "M results/paper/tables/slip_fits.csv"
     proc = _shell(diff_line, repo)
     assert proc.returncode == 1 and "tables/slip_fits.csv.a: 1 values differ" in proc.stdout, proc.stdout
+
+
+def test_diff_results_leaves_round_off_near_zero_alone_and_finds_a_moved_number():
+    """tools/diff_results.py: a value is compared to rtol x the larger of the two values or of its
+    column's largest finite magnitude; an infinite value does not widen the tolerance."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("diff_results", ROOT / "tools" / "diff_results.py")
+    diff_results = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(diff_results)
+    old = pd.DataFrame({"scheme": ["a", "b", "c"], "slip": [5.6e-19, 0.045, 1e-3]})
+    round_off = old.assign(slip=[2.8e-19, 0.045, 1e-3])
+    moved = old.assign(slip=[5.6e-19, 0.045, 1e-3 * (1 + 1e-6)])
+    assert diff_results.compare(old, round_off, "t", 1e-9) == []
+    assert diff_results.compare(old, moved, "t", 1e-9)[0].startswith("t.slip: 1 values differ")
+    with_inf = pd.DataFrame({"scheme": ["a", "b"], "x": [np.inf, 1.0]})
+    assert diff_results.compare(with_inf, with_inf.assign(x=[np.inf, 1.001]), "t", 1e-9) != []
 
 
 def test_killed_pipeline_completes_with_rerun_incomplete(built):

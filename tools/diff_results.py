@@ -51,8 +51,9 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, name: str, rtol: float) -> lis
         a, b = old.loc[common_rows, column], new.loc[common_rows, column]
         if pd.api.types.is_numeric_dtype(a) and pd.api.types.is_numeric_dtype(b):
             x, y = a.to_numpy(float), b.to_numpy(float)
-            # round-off near zero is no difference: a value is compared to the column's largest too
-            scale = np.nanmax(np.abs(np.concatenate([x, y]))) if np.isfinite(x).any() or np.isfinite(y).any() else 0.0
+            # round-off near zero is no difference: a value is compared to the column's largest finite one too
+            magnitudes = np.abs(np.concatenate([x, y]))
+            scale = magnitudes[np.isfinite(magnitudes)].max(initial=0.0)
             same = np.isclose(x, y, rtol=rtol, atol=rtol * scale) | (np.isnan(x) & np.isnan(y))
             if not same.all():
                 i = int(np.argmax(~same))
