@@ -874,25 +874,25 @@ def _(r):
 # the pipeline (sphcore.pipeline) ---------------------------------------------------------------
 
 def _made_by_all(r):
-    """config.yaml's plan, and the run jobs and products `snakemake all` makes (the on-demand
-    products and the runs only they read left out)."""
+    """The run jobs and the products of config.yaml's plan that `snakemake all` makes (the
+    on-demand products and the runs only they read left out)."""
     from . import pipeline
 
     plan = pipeline.load(r.config())
     made = set(plan.outputs()) & set(plan.runs)
     jobs = plan.jobs(dict.fromkeys(made, pipeline.MISSING)).values()
-    return plan, list(jobs), [pr for pr in plan.products.values() if not pr.on_demand]
+    return list(jobs), [pr for pr in plan.products.values() if not pr.on_demand]
 
 
 @quote("plan_runs_jobs")
 def _(r):
-    _, jobs, _ = _made_by_all(r)
+    jobs, _ = _made_by_all(r)
     return f"{sum(len(j.runs) for j in jobs)} runs in {len(jobs)} run jobs"
 
 
 @quote("plan_all")
 def _(r):
-    _, jobs, products = _made_by_all(r)
+    jobs, products = _made_by_all(r)
     kinds = collections.Counter(pr.kind for pr in products)
     warmups = len({j.warm for j in jobs})
     return (f"the run files of {len(jobs)} run jobs, {warmups} numba warm-ups and {len(products)} products: "
@@ -903,7 +903,7 @@ def _(r):
 def _(r):
     """What `snakemake all`'s run jobs ask a cluster for: each its own limit (pipeline.Job.runtime)
     on its threads."""
-    _, jobs, _ = _made_by_all(r)
+    jobs, _ = _made_by_all(r)
     return f"the {len(jobs)} run jobs ask for {sum(j.runtime * j.threads for j in jobs)} core-minutes in all"
 
 

@@ -155,6 +155,10 @@ def _rounds_to(printed: str, values) -> bool:
     return any(abs(v - float(printed)) <= half_unit * (1 + 1e-9) for v in values)
 
 
+def _report_values(report: str) -> list[float]:
+    return [float(v) for v in REPORTED.findall((ROOT / report).read_text())]
+
+
 def _benchmark_bullets(readme: str) -> list[tuple[str, str]]:
     section = _section(readme, "## Benchmarks")
     bullets = re.split(r"\n- ", section)[1:]
@@ -169,7 +173,7 @@ def test_the_readme_benchmark_numbers_are_those_of_their_reports():
     report at the bullet's digits, so a number edited by hand, or a report rerun under it, fails."""
     off = {}
     for report, bullet in _benchmark_bullets((ROOT / "README.md").read_text()):
-        values = [float(v) for v in REPORTED.findall((ROOT / report).read_text())]
+        values = _report_values(report)
         if missing := [x for x in PRINTED.findall(bullet) if not _rounds_to(x, values)]:
             off[report] = missing
     assert not off, off
@@ -177,7 +181,7 @@ def test_the_readme_benchmark_numbers_are_those_of_their_reports():
 
 def test_a_benchmark_number_edited_by_hand_fails():
     report, bullet = _benchmark_bullets((ROOT / "README.md").read_text())[0]
-    values = [float(v) for v in REPORTED.findall((ROOT / report).read_text())]
+    values = _report_values(report)
     printed = PRINTED.findall(bullet)[0]
     assert _rounds_to(printed, values)
     wrong = f"{float(printed) * 1.7:.{len(printed.partition('e')[0].partition('.')[2])}f}"
