@@ -13,9 +13,10 @@ import dataclasses
 from .errors import ParameterError
 
 #: Rough costs on the project's 2-core machine (one thread, the machine shared with other work),
-#: measured with benchmarks/calibrate_estimate.py. The machine's own speed varies from day to day
-#: by up to about 5x for the memory-bound column loops (docs/cli.md#what-a-run-costs): a constant
-#: sits between a quiet and a loaded day's measurement, so that neither is more than ~3x off.
+#: measured with benchmarks/calibrate_estimate.py. The machine's own speed varies from day to day,
+#: by up to about 5x for the memory-bound column loops: the constants sit between a quiet and a
+#: loaded day, so a quiet machine needs a quarter to the whole of the estimate and a loaded one up
+#: to about twice it (docs/cli.md#what-a-run-costs, results/reports/bench_estimate.md).
 SECONDS_PER = {
     "band": 2.0e-9,  # one band entry of an explicit Euler step of a column (euler_chunk)
     "band_lu": 5.0e-9,  # the banded LU of the implicit and steady solves: per unknown x (half band)^2
