@@ -89,6 +89,17 @@ class Results:
             raise QuoteError(f"{self.root / 'config.yaml'} names no experiment (experiment: NAME)")
         self.folder = pathlib.Path("results") / experiment
         self._tables: dict[str, pd.DataFrame] = {}
+        self._once: dict[str, object] = {}
+
+    def once(self, key: str, make):
+        """make(), computed once per Results: what several quotes derive from the same tables."""
+        if key not in self._once:
+            self._once[key] = make()
+        return self._once[key]
+
+    def made(self, name: str) -> str:
+        """What quote `name` says from these results (made once, however many files carry it)."""
+        return self.once("quote " + name, lambda: QUOTES[name](self))
 
     def __call__(self, name: str) -> pd.DataFrame:
         if name not in self._tables:
@@ -235,7 +246,7 @@ def render(text: str, kind: str, results: Results, where: str = "") -> str:
 
     def rewrite(m):
         try:
-            made = QUOTES[m.group("name")](results)
+            made = results.made(m.group("name"))
         except QuoteError:
             raise
         except Exception as exc:  # a result the quote cannot read: one line naming the quote
@@ -741,7 +752,7 @@ def _claims(r):
     from .reports import claims
 
     ratios = r("reports/lagrangian_claims")
-    return claims, ratios, claims.matrix(ratios)
+    return claims, ratios, r.once("claims matrix", lambda: claims.matrix(ratios))
 
 
 def _three(row) -> str:
@@ -810,7 +821,7 @@ def _answer(r) -> list[str]:
 
     _, _, mat = _claims(r)
     table = r("reports/lagrangian_answer")
-    return answer.findings(answer.summary(table), table, answer.patterns(mat))
+    return r.once("answer findings", lambda: answer.findings(answer.summary(table), table, answer.patterns(mat)))
 
 
 @quote("answer_findings")
@@ -975,8 +986,11 @@ def _made_by_all(r):
     (`pipeline.Plan.made_by_all`: the on-demand products and the runs only they read left out)."""
     from . import pipeline
 
-    runs, products = r.plan.made_by_all()
-    return list(r.plan.jobs(dict.fromkeys(runs, pipeline.MISSING)).values()), products
+    def make():
+        runs, products = r.plan.made_by_all()
+        return list(r.plan.jobs(dict.fromkeys(runs, pipeline.MISSING)).values()), products
+
+    return r.once("made by all", make)
 
 
 @quote("plan_runs_jobs")

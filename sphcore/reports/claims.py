@@ -212,9 +212,12 @@ def matrix(ratios: pd.DataFrame) -> pd.DataFrame:
     range, and which claims appear (0/1)."""
     rows = []
     order = list(dict.fromkeys(ratios["candidate"]))
+    by_extension = ratios.groupby(["candidate", "estimator", "extension"], sort=False)["ratio"]
+    # np.median's: NaN if any ratio of the cell is NaN
+    median = by_extension.median().where(by_extension.count() == by_extension.size())
     for (candidate, e), group in ratios.groupby(["candidate", "estimator"], sort=False):
-        medians = {ext: float(np.median(group[group.extension == ext]["ratio"])) for ext in EXTENSIONS
-                   if (group.extension == ext).any()}
+        medians = {ext: float(median[candidate, e, ext]) for ext in EXTENSIONS
+                   if (candidate, e, ext) in median.index}
         if len(medians) < len(EXTENSIONS):
             continue
         hs = sorted(group.h.unique())
@@ -253,11 +256,11 @@ def disorder_changes(ratios: pd.DataFrame) -> pd.DataFrame:
     for candidate, label in labels.items():
         if label not in DISORDER:
             continue
-        control = ratios[ratios.label == DISORDER[label]]
-        for _, r in ratios[ratios.candidate == candidate].iterrows():
-            c = control[(control.estimator == r.estimator) & (control.extension == r.extension)
-                        & np.isclose(control.h, r.h, rtol=1e-9)]
-            if c.empty:
+        control = dict(list(ratios[ratios.label == DISORDER[label]].groupby(["estimator", "extension"])))
+        for r in ratios[ratios.candidate == candidate].itertuples():
+            c = control.get((r.estimator, r.extension))
+            c = c[np.isclose(c.h, r.h, rtol=1e-9)] if c is not None else ()
+            if len(c) == 0:
                 continue
             lattice = float(c.ratio.iloc[0])
             half = 0.5 * (r.ratio_high - r.ratio_low)
