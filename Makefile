@@ -42,7 +42,7 @@ quotes: venv
 
 # two workers on the 2-core machine, each taking whole files (the pipeline tests share one build)
 test: venv
-	$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile
+	$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 test-fast: venv
 	$(VENV)/bin/python -m pytest -q -n 2 -m "not slow"

@@ -3,6 +3,8 @@ session's end prints what tests recorded as `summary` (record_property), also un
 the longest files are collected first, so that `make test`'s two workers start on them."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -37,12 +39,32 @@ def make_result():
     return fake_result
 
 
-#: the files that take most of the suite's time (the pipeline end to end, Slurm), longest first
-FIRST = ("test_workflow.py", "test_slurm.py")
+@pytest.fixture(scope="session")
+def ci_build(tmp_path_factory):
+    """The tiny config's whole pipeline, built once for the session and every xdist worker
+    (tests/workflow_build.py)."""
+    import workflow_build
+
+    root = tmp_path_factory.getbasetemp()
+    return workflow_build.shared_build(root.parent if os.environ.get("PYTEST_XDIST_WORKER") else root)
+
+
+@pytest.fixture(scope="module")
+def built(ci_build, tmp_path_factory):
+    """(working folder, cost, output) of that build: a copy of its own for each test module."""
+    import workflow_build
+
+    return workflow_build.copy_of_build(ci_build, tmp_path_factory.mktemp("pipeline") / "work")
+
+
+#: the files that take most of the suite's time (the pipeline end to end, Slurm), longest first;
+#: the two pipeline files first, so that both workers start on the build they share (it runs -j2)
+FIRST = ("test_workflow.py", "test_workflow_faults.py", "test_slurm.py")
 
 
 def pytest_collection_modifyitems(items):
-    """Longest files first: `--dist loadfile` hands each worker whole files in collection order."""
+    """Longest files first: `--dist loadfile --no-loadscope-reorder` hands each worker whole files in
+    collection order (xdist's default reorders them by their number of tests)."""
     items.sort(key=lambda item: FIRST.index(item.path.name) if item.path.name in FIRST else len(FIRST))
 
 

@@ -554,7 +554,7 @@ def test_the_slurm_tests_skip_unless_asked_saying_how_to_run_them(tmp_path):
 def test_reading_the_workflow_changes_no_damaged_file(tmp_path, make_result):
     """What the Snakefile does when it is read, also in a dry run (`snakemake -n`): a truncated run
     file is reported as one to make again, and stays as it is (no renaming to .corrupt, nothing
-    written); tests/test_workflow.py checks the same through Snakemake."""
+    written); tests/test_workflow_faults.py checks the same through Snakemake."""
     import io as text_io
     import pathlib
 

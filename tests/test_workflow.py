@@ -1,23 +1,20 @@
 """The Snakemake pipeline end to end on the tiny config tests/config.ci.yaml (experiment "ci").
 
-One module-scoped build runs the whole DAG (`snakemake -j2 all`) in a temporary
-working directory; the other tests inspect it, dry-run it, delete a run, kill
-it, add an h value, reorder the config, run a second experiment beside it, and
-check the report, the how-to pages' snippets and the linter. What the plan contains
+The session's one build of the whole DAG (`snakemake -j2 all`, tests/workflow_build.py),
+copied for this module: the tests inspect it, dry-run it, delete a run, add an h
+value, reorder the config, run a second experiment beside it, and check the
+report, the how-to pages' snippets and the linter; tests/test_workflow_faults.py
+kills and damages its own copy. What the plan contains
 (runs, jobs, products, config errors) is tested without Snakemake in
 tests/test_pipeline.py.
 """
-import hashlib
 import json
 import os
 import re
-import resource
 import shlex
 import shutil
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,58 +23,22 @@ import pytest
 import yaml
 
 from sphcore import io, pipeline
+from workflow_build import (CFG, CI_CONFIG, EXP, GENERATED, PLAN, ROOT, copy_committed, digests, job_counts,
+                            made_runs, output_of, snakemake, write_config)
 
 pytestmark = pytest.mark.slow
 
-ROOT = Path(__file__).resolve().parents[1]
-CI_CONFIG = ROOT / "tests" / "config.ci.yaml"
 #: the CPU seconds the whole DAG may take (numba cache cold; summed over every process it starts):
 #: CPU time, not wall time, so that a shared machine's load does not decide the test (the wall time
-#: is printed beside it); DAG_TIMEOUT_S only guards against a hang
+#: is printed beside it)
 DAG_CPU_BUDGET_S = 600
-DAG_TIMEOUT_S = 1800
-CFG = yaml.safe_load(CI_CONFIG.read_text())
-PLAN = pipeline.load(CFG)
-EXP = PLAN.root  # results/ci
+
 FIGURES = [n for n, p in PLAN.products.items() if p.kind == "figure"]
 TABLES = [n for n, p in PLAN.products.items() if p.kind == "table"]
 REPORTS = [n for n, p in PLAN.products.items() if p.kind == "report"]
 ATTRS = ("scene scheme extension kernel integrator stop_reason dt_bound h hdx hdx_requested dx gradp mu "
          "rho tol t_max c_visc sphcore_version git_commit numba_version created history Conventions title "
          "simulation_code").split()
-
-
-def snakemake(workdir, *args, config=CI_CONFIG, snakefile=ROOT / "Snakefile", timeout=DAG_TIMEOUT_S, replace=True):
-    """Run snakemake on `workdir` (the config last: --configfile takes several values); `replace`:
-    the config is complete in itself (--replace-workflow-config), not an override of config.yaml."""
-    cmd = [sys.executable, "-m", "snakemake", *args, "--snakefile", str(snakefile), "--directory", str(workdir)]
-    if config is not None:
-        cmd += [*(["--replace-workflow-config"] if replace else []), "--configfile", str(config)]
-    return subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=timeout)
-
-
-def _out(proc) -> str:
-    return proc.stdout + proc.stderr
-
-
-def job_counts(output: str) -> dict:
-    """{rule: count} from the 'Job stats' table of a (dry-)run; {} when nothing is to be done."""
-    counts = {}
-    lines = output.splitlines()
-    for i, line in enumerate(lines):
-        if line.startswith("Job stats"):
-            for row in lines[i + 3:]:
-                parts = row.split()
-                if len(parts) != 2 or parts[0] == "total":
-                    break
-                counts[parts[0]] = int(parts[1])
-            break
-    return counts
-
-
-def made_runs(output: str) -> set:
-    """The run files the run jobs of a dry run with --printshellcmds would write (their --out)."""
-    return set(re.findall(r"--out=(\S+?\.nc)\b", output))
 
 
 def frac_label(text) -> str:
@@ -102,45 +63,8 @@ def expected_grid_runs(cfg) -> set:
     return runs
 
 
-#: what the pipeline makes in an experiment's folder beside its committed products (.gitignore's
-#: results/*/NAME lines): left out when a test copies the committed results, whatever `make all` made
-GENERATED = [line.split("/", 2)[2].rstrip("/") for line in (ROOT / ".gitignore").read_text().splitlines()
-             if line.startswith("results/*/")]
-
-
-def copy_committed(experiment: Path, to: Path, ignore=lambda folder, names: []) -> None:
-    """Copy an experiment's committed products (its figures, tables and reports) to `to`: not the
-    runs, logs, benchmarks or provenance a pipeline made there (GENERATED); `ignore` as copytree's."""
-    shutil.copytree(experiment, to, dirs_exist_ok=True, ignore=lambda folder, names: [
-        *ignore(folder, names), *(n for n in names if Path(folder) == experiment and n in GENERATED)])
-
-
 def test_the_generated_folders_are_those_gitignore_names():
     assert sorted(GENERATED) == ["benchmarks", "logs", "provenance", "report.html", "runs"]
-
-
-def digests(folder: Path) -> dict:
-    """{path: (SHA-256, mtime)} of every file under `folder` but the verification records (a cache
-    that any look may write, docs/data.md)."""
-    return {p: (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns) for p in folder.rglob("*")
-            if p.is_file() and p.name != io.RECORD}
-
-
-@pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    workdir = tmp_path_factory.mktemp("pipeline")
-    t0, cpu0, load = time.perf_counter(), _children_cpu(), os.getloadavg()[0]
-    proc = snakemake(workdir, "all", "-j2")
-    cost = {"wall_s": time.perf_counter() - t0, "cpu_s": _children_cpu() - cpu0, "load_before": load,
-            "load_after": os.getloadavg()[0]}
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    return workdir, cost, _out(proc)
-
-
-def _children_cpu() -> float:
-    """User + system CPU seconds of the finished child processes (and theirs) of this process."""
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
 
 
 def test_whole_dag_runs_within_budget(built):
@@ -264,14 +188,14 @@ def test_all_again_is_a_no_op(built):
     assert unrecorded == [], unrecorded[:3]
     proc = snakemake(workdir, "all", "-n")
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "Nothing to be done" in _out(proc) and job_counts(_out(proc)) == {}
+    assert "Nothing to be done" in output_of(proc) and job_counts(output_of(proc)) == {}
 
 
 def test_forced_figure_dry_run_schedules_no_simulation(built):
     workdir, _, _ = built
     proc = snakemake(workdir, "-n", "-f", "fig10")
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert job_counts(_out(proc)) == {"fig10": 1}
+    assert job_counts(output_of(proc)) == {"fig10": 1}
 
 
 def test_deleting_one_run_makes_that_run_and_what_reads_it(built):
@@ -287,18 +211,12 @@ def test_deleting_one_run_makes_that_run_and_what_reads_it(built):
     untouched = {p: (workdir / p).stat().st_mtime_ns for p in PLAN.runs if p != victim}
     (workdir / victim).unlink()
     dry = snakemake(workdir, "all", "-n", "-p")
-    assert job_counts(_out(dry)) == expected and made_runs(_out(dry)) == {victim}
+    assert job_counts(output_of(dry)) == expected and made_runs(output_of(dry)) == {victim}
     proc = snakemake(workdir, "all", "-j2")
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert (workdir / victim).exists() and job_counts(_out(proc)) == expected
+    assert (workdir / victim).exists() and job_counts(output_of(proc)) == expected
     assert all((workdir / p).stat().st_mtime_ns == t for p, t in untouched.items())
-    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))
-
-
-def _config(tmp_path, cfg, name="edited.yaml") -> Path:
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump(cfg))
-    return path
+    assert "Nothing to be done" in output_of(snakemake(workdir, "all", "-n"))
 
 
 def test_adding_an_h_makes_only_the_new_runs_and_what_reads_them(built, tmp_path):
@@ -316,16 +234,16 @@ def test_adding_an_h_makes_only_the_new_runs_and_what_reads_them(built, tmp_path
     assert readers == {"speed_vs_error", "first_step_slip", "slip_fits"}
     expected = {"runs_continuous_euler": 1, "runs_continuous_steady": 1, "manifest": 1, "all": 1,
                 **{n: 1 for n in readers}}
-    config = _config(tmp_path, more)
+    config = write_config(tmp_path, more)
     dry = snakemake(workdir, "all", "-n", "-p", config=config)
-    assert job_counts(_out(dry)) == expected and made_runs(_out(dry)) == new, _out(dry)[-3000:]
+    assert job_counts(output_of(dry)) == expected and made_runs(output_of(dry)) == new, output_of(dry)[-3000:]
     before = {p: (workdir / p).stat().st_mtime_ns for p in PLAN.runs}
     done = snakemake(workdir, "all", "-j2", config=config)
-    assert done.returncode == 0 and job_counts(_out(done)) == expected, _out(done)[-3000:]
+    assert done.returncode == 0 and job_counts(output_of(done)) == expected, output_of(done)[-3000:]
     assert {p: (workdir / p).stat().st_mtime_ns for p in PLAN.runs} == before
-    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n", config=config))
+    assert "Nothing to be done" in output_of(snakemake(workdir, "all", "-n", config=config))
     back = snakemake(workdir, "all", "-n", "-p")
-    assert job_counts(_out(back)) == {"manifest": 1, "all": 1, **{n: 1 for n in readers}} and not made_runs(_out(back))
+    assert job_counts(output_of(back)) == {"manifest": 1, "all": 1, **{n: 1 for n in readers}} and not made_runs(output_of(back))
     assert snakemake(workdir, "all", "-j2").returncode == 0
     with pytest.warns(io.StaleRunsWarning, match="left out 6 run file"):  # the extra runs: kept, not read
         assert io.open_runs(workdir / EXP / "runs").sizes["run"] == len(PLAN.runs)
@@ -348,8 +266,8 @@ def test_an_equal_config_in_another_order_reruns_nothing(built, tmp_path):
     config.write_text(yaml.safe_dump(cfg, sort_keys=True))
     assert config.read_text() != CI_CONFIG.read_text()
     proc = snakemake(workdir, "all", "-n", config=config)
-    assert proc.returncode == 0 and "Nothing to be done" in _out(proc) and job_counts(_out(proc)) == {}, \
-        _out(proc)[-3000:]
+    assert proc.returncode == 0 and "Nothing to be done" in output_of(proc) and job_counts(output_of(proc)) == {}, \
+        output_of(proc)[-3000:]
 
 
 def test_a_second_experiment_leaves_the_first_and_the_committed_results_untouched(built, tmp_path):
@@ -363,12 +281,12 @@ def test_a_second_experiment_leaves_the_first_and_the_committed_results_untouche
     second["physics"]["mu"] = 1.3
     second["lagrangian"]["enabled"] = False
     before = {name: digests(workdir / "results" / name) for name in ("ci", "paper")}
-    proc = snakemake(workdir, "all", "-j2", config=_config(tmp_path, second))
-    assert proc.returncode == 0, _out(proc)[-3000:]
+    proc = snakemake(workdir, "all", "-j2", config=write_config(tmp_path, second))
+    assert proc.returncode == 0, output_of(proc)[-3000:]
     plan = pipeline.load(second)
     assert plan.root == "results/ci_mu" and all((workdir / p).exists() for p in plan.outputs())
     assert {name: digests(workdir / "results" / name) for name in ("ci", "paper")} == before
-    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))  # the first is still complete
+    assert "Nothing to be done" in output_of(snakemake(workdir, "all", "-n"))  # the first is still complete
     both = io.open_runs(workdir / "results")
     assert set(both.experiment.values) == {"ci", "ci_mu"} and both.indexes["run"].is_unique
     assert set(both.sel(experiment="ci_mu").mu.values) == {1.3}
@@ -380,9 +298,9 @@ def test_a_partial_config_without_a_name_of_its_own_is_refused(tmp_path):
     unnamed = tmp_path / "unnamed.yaml"
     unnamed.write_text("physics:\n  mu: 1.0\n")
     proc = snakemake(tmp_path, "all", "-n", config=unnamed, replace=False, timeout=300)
-    assert proc.returncode != 0 and "Traceback" not in _out(proc)
-    assert "config error: experiment: 'paper' is the experiment of config.yaml" in _out(proc) and \
-        "physics.mu (1.0 here, 0.744 in config.yaml)" in _out(proc), _out(proc)[-2000:]
+    assert proc.returncode != 0 and "Traceback" not in output_of(proc)
+    assert "config error: experiment: 'paper' is the experiment of config.yaml" in output_of(proc) and \
+        "physics.mu (1.0 here, 0.744 in config.yaml)" in output_of(proc), output_of(proc)[-2000:]
     assert not (tmp_path / "results").exists()
 
 
@@ -458,8 +376,8 @@ def test_every_howto_snippet_runs_and_selects_what_it_says(built, tmp_path):
     dry, real = explore.strip().splitlines()
     assert shlex.split(real.split("#")[0]) == [w.replace("-n", "-j2") for w in shlex.split(dry.split("#")[0])]
     proc = _shell(dry.split("#")[0] + " -p", tmp_path)  # the whole paper at mu = 0.3: its dry run, not its runs
-    assert proc.returncode == 0, _out(proc)[-3000:]
-    made = made_runs(_out(proc))
+    assert proc.returncode == 0, output_of(proc)[-3000:]
+    made = made_runs(output_of(proc))
     paper = pipeline.load(yaml.safe_load((ROOT / "config.yaml").read_text()))
     made_by_all = set(paper.outputs()) & set(paper.runs)  # the on-demand products' runs left out
     assert len(made) == len(made_by_all) and all(p.startswith("results/mu03/runs/") for p in made), (len(made), len(made_by_all))
@@ -540,178 +458,6 @@ def test_diff_results_leaves_round_off_near_zero_alone_and_finds_a_moved_number(
     assert diff_results.compare(with_inf, with_inf.assign(x=[np.inf, 1.001]), "t", 1e-9) != []
 
 
-def _all_until_its_first_run_is_written(workdir, name: str, timeout: float):
-    """Start `snakemake all` (one job at a time) with the run files of job `name` deleted, and return
-    (the process, those files) once the job's first file is written, the others still to come (or
-    after `timeout` s); the process is killed if waiting fails."""
-    job = PLAN.jobs()[name]
-    victims = [workdir / p for p in job.runs]
-    for path in victims:
-        path.unlink()
-    cmd = [sys.executable, "-m", "snakemake", "all", "-j1", "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(workdir), "--replace-workflow-config", "--configfile", str(CI_CONFIG)]
-    proc = subprocess.Popen(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
-    deadline = time.time() + timeout
-    try:
-        for line in proc.stdout:  # wait until the job has started
-            if job.describe() in line or time.time() > deadline:
-                break
-        while not any(p.exists() for p in victims) and time.time() < deadline:
-            time.sleep(0.005)
-    except BaseException:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=30)
-        raise
-    return proc, victims
-
-
-def test_killed_pipeline_completes_with_rerun_incomplete(built):
-    """SIGKILL the whole snakemake process group while a run is in flight: no run file is left
-    half-written, and `snakemake --unlock; snakemake all --rerun-incomplete` then completes."""
-    workdir, _, _ = built
-    # the seconds-long particle job of the claims report (4 runs, two readers), killed while in flight
-    proc, victims = _all_until_its_first_run_is_written(workdir, "lagrangian_claims_lagrangian_particles_U0M", 120)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=30)
-    assert not all(p.exists() for p in victims), "the job ended before the kill: nothing was in flight"
-    for path in victims:  # none half-written: each is either absent or a complete, readable file
-        if path.exists():
-            io.read(path)
-    # a SIGKILLed snakemake cannot remove its lock: --unlock first (docs/experiments.md, "After a kill")
-    assert snakemake(workdir, "--unlock").returncode == 0
-    done = snakemake(workdir, "all", "-j2", "--rerun-incomplete")
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert all(p.exists() for p in victims)
-    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))
-
-
-def test_a_killed_batch_keeps_the_runs_it_finished_and_only_the_others_are_made(built):
-    """SIGKILL of the batch process alone (the job's shell is the batch: exec) once its first run
-    file is written: Snakemake finds the job failed and keeps the files it wrote (the workflow
-    profile's keep-incomplete: each is atomic and verified); the next dry run makes only the
-    runs without a file, and `all` then completes."""
-    import psutil
-
-    workdir, _, _ = built
-    proc, victims = _all_until_its_first_run_is_written(workdir, "lagrangian_claims_lagrangian_particles_U0M", 300)
-    try:  # the job's 4 runs take seconds each
-        batch = [c for c in psutil.Process(proc.pid).children(recursive=True) if "batch" in c.cmdline()]
-        assert len(batch) == 1 and batch[0].ppid() == proc.pid, batch  # no shell between Snakemake and it
-        batch[0].kill()
-        output = proc.communicate(timeout=120)[0]
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=30)
-    kept = [p for p in victims if p.exists()]
-    assert proc.returncode != 0 and kept and len(kept) < len(victims), output[-3000:]
-    assert "Removing output files of failed job" not in output
-    before = {p: p.read_bytes() for p in kept}
-    for path in kept:
-        io.read(path)
-    dry = snakemake(workdir, "all", "-n", "-p")
-    assert made_runs(_out(dry)) == {str(p.relative_to(workdir)) for p in victims if p not in kept}, _out(dry)[-3000:]
-    done = snakemake(workdir, "all", "-j2")
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert all(p.exists() for p in victims) and {p: p.read_bytes() for p in kept} == before
-    assert not list((workdir / EXP).rglob("*.tmp"))
-    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))
-
-
-def test_a_manifest_cut_short_stops_the_workflow_until_it_is_written_again(built):
-    """Cut to half its rows, the manifest is refused in one line when the workflow is read (not
-    'Nothing to be done', and open_runs leaves no run out silently); removed, `all` writes it again."""
-    workdir, _, _ = built
-    manifest = workdir / PLAN.manifest
-    text = manifest.read_text()
-    lines = text.splitlines()
-    manifest.write_text("\n".join(lines[:len(lines) // 2]) + "\n")
-    dry = snakemake(workdir, "all", "-n")
-    assert dry.returncode != 0 and "Traceback" not in _out(dry)
-    assert f"{PLAN.manifest}: changed after it was written" in _out(dry) and "remove it" in _out(dry), _out(dry)[-2000:]
-    with pytest.raises(io.RunFileError, match="changed after it was written"):
-        io.open_runs(workdir / EXP)
-    manifest.unlink()
-    done = snakemake(workdir, "all", "-j2")
-    assert done.returncode == 0 and job_counts(_out(done)) == {"manifest": 1, "all": 1}, _out(done)[-2000:]
-    assert manifest.read_text() == text
-    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))
-
-
-def test_an_experiment_reached_through_a_link_is_refused_before_any_job(tmp_path):
-    """results/mine -> paper and a config of experiment 'mine': one line, nothing written (the
-    paper's committed files keep their bytes and times)."""
-    copy_committed(ROOT / "results" / "paper", tmp_path / "results" / "paper")
-    (tmp_path / "results" / "mine").symlink_to("paper")
-    mine = yaml.safe_load(CI_CONFIG.read_text())
-    mine["experiment"] = "mine"
-    before = digests(tmp_path / "results")
-    proc = snakemake(tmp_path, "fig06", "-j1", config=_config(tmp_path, mine), timeout=300)
-    assert proc.returncode != 0 and "Traceback" not in _out(proc)
-    assert "config error: experiment: results/mine is a symbolic link (to paper)" in _out(proc), _out(proc)[-2000:]
-    assert digests(tmp_path / "results") == before and not (tmp_path / "results" / "paper" / "logs").exists()
-
-
-def test_a_truncated_run_file_is_not_taken_as_up_to_date(built):
-    """A damaged run file: `snakemake -n all` names it (one warning) and schedules its job and
-    what reads it, and changes nothing (the file stays as it is); `all` then makes it again."""
-    workdir, _, _ = built
-    run = next(p for p, o in PLAN.origin.items() if o == ("couette", "continuous_U0M_h1-10"))  # one reader
-    victim = workdir / run
-    data = victim.read_bytes()
-    victim.write_bytes(data[: len(data) // 2])
-    before = digests(workdir / EXP)
-    dry = snakemake(workdir, "all", "-n", "-p")
-    assert dry.returncode == 0 and "sphcore: warning:" in _out(dry) and "its job makes it again" in _out(dry)
-    job = PLAN.placement[run].job
-    assert job_counts(_out(dry)) == {f"runs_{job}": 1, "remake": 1, "couette": 1, "all": 1}
-    assert made_runs(_out(dry)) == {run}
-    assert digests(workdir / EXP) == before  # a dry run changes nothing: no file renamed or written
-    done = snakemake(workdir, "all", "-j2")
-    assert done.returncode == 0, done.stderr[-2000:]
-    io.read(victim)
-    assert not list((workdir / EXP).rglob("*.corrupt")) and not (workdir / EXP / "runs/.remake").exists() or \
-        not list((workdir / EXP / "runs/.remake").iterdir())
-    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))
-
-
-def test_ctrl_c_in_snakemake_leaves_no_temporary_file(built):
-    """SIGINT to the whole process group, as a terminal's Ctrl-C: every run job stops, and no
-    run file is half-written nor any .NAME.nc.RANDOM.tmp left behind."""
-    workdir, _, _ = built
-    # the claims report's lagrangian jobs: seven run jobs, two readers
-    victims = sorted(workdir / p for j in PLAN.jobs().values() if j.name.startswith("lagrangian_claims_lagrangian")
-                     for p in j.runs)
-    for path in victims:
-        path.unlink()
-    cmd = [sys.executable, "-m", "snakemake", "all", "-j2", "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(workdir), "--replace-workflow-config", "--configfile", str(CI_CONFIG)]
-    proc = subprocess.Popen(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True,  # SIGINT at its default, as under a terminal
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 120
-    try:
-        for line in proc.stdout:
-            if re.search(r"runs_lagrangian_claims_lagrangian\w*: \d+ run", line) or time.time() > deadline:
-                break
-        time.sleep(1.0)
-        os.killpg(proc.pid, signal.SIGINT)
-        proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=30)
-    assert not list((workdir / EXP).rglob("*.tmp")), list((workdir / EXP).rglob("*.tmp"))
-    for path in victims:
-        if path.exists():
-            io.read(path)
-    snakemake(workdir, "--unlock")
-    done = snakemake(workdir, "all", "-j2", "--rerun-incomplete")
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert "Nothing to be done" in _out(snakemake(workdir, "all", "-n"))
-
-
 def test_editing_plot_code_reruns_products_not_simulations(built, tmp_path):
     """A copy of the workflow with a changed plots.py, then a changed theory.py (simulation code)."""
     workdir, _, _ = built
@@ -724,12 +470,12 @@ def test_editing_plot_code_reruns_products_not_simulations(built, tmp_path):
         shutil.copytree(ROOT / part, clone / part, ignore=ignore, copy_function=shutil.copy2)
     with open(clone / "sphcore" / "plots.py", "a") as f:
         f.write("\n# an edit to the plotting code\n")
-    counts = job_counts(_out(snakemake(workdir, "all", "-n", snakefile=clone / "Snakefile")))
+    counts = job_counts(output_of(snakemake(workdir, "all", "-n", snakefile=clone / "Snakefile")))
     assert not any(rule.startswith("runs_") for rule in counts)
     assert all(counts.get(name) == 1 for name in FIGURES + TABLES)
     with open(clone / "sphcore" / "theory.py", "a") as f:
         f.write("\n# an edit to the simulation code\n")
-    counts = job_counts(_out(snakemake(workdir, "all", "-n", snakefile=clone / "Snakefile")))
+    counts = job_counts(output_of(snakemake(workdir, "all", "-n", snakefile=clone / "Snakefile")))
     assert sum(n for rule, n in counts.items() if rule.startswith("runs_")) == len(PLAN.jobs())
 
 
@@ -745,7 +491,7 @@ def test_disabled_lagrangian_schedules_no_lagrangian_run(tmp_path):
     path.write_text(yaml.safe_dump(off))
     proc = snakemake(tmp_path, "all", "-n", config=path, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "/lagrangian/" not in _out(proc) and "runs_lagrangian" not in _out(proc)
+    assert "/lagrangian/" not in output_of(proc) and "runs_lagrangian" not in output_of(proc)
 
 
 def test_all_prints_the_run_files_it_makes_and_the_products_without_the_on_demand_ones(tmp_path):
@@ -760,10 +506,10 @@ def test_all_prints_the_run_files_it_makes_and_the_products_without_the_on_deman
     path.write_text(yaml.safe_dump(cfg))
     proc = snakemake(tmp_path, "all", "-n", "-p", config=path, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert f"all: {plan.counts()} in {EXP}" in _out(proc)
+    assert f"all: {plan.counts()} in {EXP}" in output_of(proc)
     assert plan.counts().startswith(f"{len(runs)} run files and {len(products)} figures, tables and reports (couette "
                                     f"on demand: {len(plan.runs) - len(runs)} run files more)")
-    assert made_runs(_out(proc)) == set(runs)
+    assert made_runs(output_of(proc)) == set(runs)
 
 
 def test_the_report_has_every_figure_and_no_rst_error(built):
@@ -775,7 +521,7 @@ def test_the_report_has_every_figure_and_no_rst_error(built):
     proc = snakemake(workdir, "--report", str(report))
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert not re.search(r"ERROR/\d|WARNING/\d|SEVERE/\d|Docutils System Messages|system-message",
-                         _out(proc) + report.read_text(errors="replace")), _out(proc)[-3000:]
+                         output_of(proc) + report.read_text(errors="replace")), output_of(proc)[-3000:]
     html = report.read_text(errors="replace")
     assert report.stat().st_size > 100_000
     for name in FIGURES:
@@ -790,7 +536,7 @@ def test_lint_passes():
     proc = subprocess.run([sys.executable, "-m", "snakemake", "--lint"], cwd=ROOT, capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    assert "Congratulations" in _out(proc)
+    assert "Congratulations" in output_of(proc)
 
 
 @pytest.mark.parametrize("edit, key", [
@@ -805,8 +551,8 @@ def test_bad_config_fails_before_any_job_naming_the_key(edit, key, tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(bad))
     proc = snakemake(tmp_path, "all", "-j2", config=path, timeout=120)
-    assert proc.returncode != 0 and "Traceback" not in _out(proc)
-    assert f"config error: {key}" in _out(proc), _out(proc)[-2000:]
+    assert proc.returncode != 0 and "Traceback" not in output_of(proc)
+    assert f"config error: {key}" in output_of(proc), output_of(proc)[-2000:]
     assert not (tmp_path / "results").exists()  # no job ran
 
 
