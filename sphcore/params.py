@@ -53,6 +53,8 @@ def parse_number(text, name: str) -> float:
     Raises ParameterError naming `name` for anything else (including NaN/inf and numbers
     beyond the float range, such as 10**400 or a 400-digit fraction).
     """
+    if type(text) is float and math.isfinite(text):  # the common case, without the checks below
+        return text
     if isinstance(text, (bool, np.bool_)):
         raise ParameterError(f"{name}: expected a number, got {text!r}")
     try:
