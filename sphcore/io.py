@@ -684,12 +684,14 @@ def label(x: float) -> str:
 
 def _key_fields(p: RunParams) -> dict:
     """The fields of `p` that differ from the defaults of its scheme (as `cli.argv` writes them),
-    NOT_IN_KEY aside, as JSON values; scheme, extension, h and hdx always."""
-    defaults = _defaults(p.scheme, p.extension, p.h, p.hdx)
+    NOT_IN_KEY and the fields the run ignores (`RunParams.ignored`) aside, as JSON values; scheme,
+    extension, h and hdx always."""
+    defaults, ignored = _defaults(p.scheme, p.extension, p.h, p.hdx), p.ignored
     out = {}
     for f in dataclasses.fields(RunParams):
         value = getattr(p, f.name)
-        if f.name in NOT_IN_KEY or (value == getattr(defaults, f.name) and f.default is not dataclasses.MISSING):
+        if f.name in NOT_IN_KEY or f.name in ignored or (value == getattr(defaults, f.name)
+                                                         and f.default is not dataclasses.MISSING):
             continue
         out[f.name] = list(value) if isinstance(value, tuple) else value
     return out
@@ -704,8 +706,9 @@ def _defaults(scheme: str, extension: str, h: float, hdx: float) -> RunParams:
 
 def run_key(p: RunParams) -> str:
     """Ten hex digits of SHA-256 over every RunParams field of `p` that is not at its default (a
-    field added later at its default leaves every key as it was), NOT_IN_KEY aside: two runs
-    that differ in any parameter have different keys. Floats enter exactly (their repr)."""
+    field added later at its default leaves every key as it was), NOT_IN_KEY and the fields the run
+    ignores aside (ASM's ghosts take no wall_volume): two runs that differ in any parameter that
+    changes their numbers have different keys. Floats enter exactly (their repr)."""
     text = json.dumps(_key_fields(p), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:10]
 

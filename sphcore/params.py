@@ -36,7 +36,9 @@ MAX_CELLS = 10 ** 12  # beyond any memory: refused before the estimate (`estimat
 MAX_STEPS = 10 ** 15  # more time steps than any run could take (and than int64 step counters hold safely)
 #: the RunParams fields that only some models honour (Model.options); elsewhere they keep their default
 MODEL_OPTIONS = ("jitter", "seed", "regulariser", "gap", "c_sound_factor", "background_pressure", "density", "cfl",
-                 "wall_offset", "wall_volume", "laplacian", "wall_density", "wall_repulsion", "start")
+                 "wall_offset", "wall_volume", "laplacian", "wall_density", "wall_repulsion", "start", "L1")
+#: the fields mirror ghosts ignore (:attr:`RunParams.ignored`): kept in the run's file, left out of its key
+MIRROR_IGNORES = ("wall_offset", "wall_volume")
 LAPLACIANS = ("morris", "kernel")  # the viscous operator: Morris's eq. (3), or the kernel's second derivative
 
 
@@ -269,8 +271,15 @@ class RunParams:
               f"{self.n_cells} fluid layers; use at most {self.n_cells}")
         check(all(0 < t <= self.t_max for t in self.snapshot_times), "snapshot_times: each must lie in (0, t_max]")
         object.__setattr__(self, "snapshot_times", tuple(sorted(self.snapshot_times)))
-        check(self.scheme != "lagrangian" or self.L1 >= self.dx * (1 - 1e-9),
+        columns = self.L1 / self.dx  # the strip's particle columns, dx apart (periodic in x1)
+        check("L1" not in model.options or columns >= 1 - 1e-9,
               lambda: f"L1: the strip must hold one particle column, L1 >= dx = {self.dx:g}; got {self.L1:g}")
+        check("L1" not in model.options or abs(columns - round(columns)) <= 1e-9 * columns,
+              lambda: f"L1: the periodic strip holds whole columns of particles dx = {self.dx:.6g} apart, and "
+              f"{self.L1:g} is {columns:.6g} of them; give a whole number of columns ({math.floor(columns) * self.dx:.6g} "
+              f"or {math.ceil(columns) * self.dx:.6g})")
+        unreached = None if scheme.singular_wall_node else wall_reach(self, ext)  # nodes on the walls reach them
+        check(unreached is None, unreached)
         model.check(self)  # what only the model knows: numbers it cannot compute, the time steps
         check(self.scene not in FORCED_SCENES or self.tol < abs(self.gradp)
               or not registry.INTEGRATORS[self.integrator].steps_in_time,
@@ -295,6 +304,13 @@ class RunParams:
     def nu(self) -> float:
         return self.mu / self.rho
 
+    @property
+    def ignored(self) -> tuple:
+        """The fields this run takes that change none of its numbers: the mirror ghosts of an
+        extension such as ASM are the fluid's mirror images, at its depths with its volume
+        (docs/schemes.md), whatever wall_offset and wall_volume say."""
+        return MIRROR_IGNORES if registry.EXTENSIONS[self.extension].wall_points == "mirror" else ()
+
     def replace(self, **changes) -> "RunParams":
         """A copy with `changes`; a new scheme takes its own default model and integrator
         unless they are given too."""
@@ -315,6 +331,36 @@ class RunParams:
                 v = list(v) if v else ""
             out[f.name] = v
         return out
+
+
+def wall_reach(p: RunParams, ext) -> str | None:
+    """Why the kernel reaches no wall point of extension `ext` from the first fluid row of run `p`
+    (its message, naming wall_offset or support), or None (docs/schemes.md#walls-within-reach).
+
+    The first row lies dx/2 above the wall line and the nearest wall row (1/2 + wall_offset) dx below
+    it (mirror ghosts: dx/2), d = (1 + wall_offset) dx from it. The support R h reaches that row when
+    it crosses it over at least one spacing, 2 sqrt((R h)^2 - d^2) >= dx: then it holds a wall point
+    wherever a fluid particle sits along x1, and the 1D columns (whose weights integrate the kernel
+    along the row, docs/kernel.md) weigh more than its rim; a kernel of one dimension reaches the row
+    when d < R h. Beyond that the walls act on nothing and the fluid accelerates freely."""
+    dx, reach = p.dx, p.support * p.h
+
+    def crossing(offset: float) -> tuple[float, float]:
+        d = (1.0 + (0.0 if ext.wall_points == "mirror" else offset)) * dx
+        if p.kernel_dim == 1:
+            return d, math.inf if d < reach else 0.0
+        return d, 2.0 * math.sqrt(max(reach * reach - d * d, 0.0))
+
+    d, chord = crossing(p.wall_offset)
+    if chord >= dx * (1 - 1e-9):
+        return None
+    name = "wall_offset" if p.wall_offset > 0 and crossing(0.0)[1] >= dx else "support"
+    where = (f"beyond the support of {p.support:.8g} h" if d >= reach else
+             f"and the support of {p.support:.8g} h crosses that row over {chord / dx:.3g} dx, less than one spacing")
+    fix = "lower wall_offset" if name == "wall_offset" else "raise support or hdx"
+    return (f"{name}: {getattr(p, name):.8g} leaves the walls out of the kernel's reach: the nearest {ext.name} wall "
+            f"row lies {d:.4g} m = {d / p.h:.4g} h from the first fluid row (at dx/2 = {dx / 2:.4g} m), {where}; "
+            f"the walls would act on nothing ({fix})")
 
 
 #: usual values of the fields without a default (h, hdx) or whose default switches a feature off

@@ -28,6 +28,7 @@ from conftest import fake_result  # tests/ is on sys.path (pytest imports confte
 GOOD = {"--scheme": "eulerian", "--extension": "ASM", "--h": "1/10", "--hdx": "2"}
 PARTICLES = {"--scheme": "lagrangian", "--model": "particles"}
 WCSPH = {"--scheme": "lagrangian", "--model": "wcsph"}
+ROWS = {"--scheme": "lagrangian", "--model": "rows"}
 
 # (id, changes to GOOD (None deletes), words the one-line message must contain)
 CLI_CASES = [
@@ -118,6 +119,25 @@ CLI_CASES = [
     ("dt_factor of 1e-6 on a fine grid (past the time budget, found with the operator bound)",
      {"--extension": "TAK", "--h": "1/60", "--hdx": "20", "--dt-factor": "1e-6"}, ["--dt-factor", "30 days"]),
     ("L1 of 1e300 (a count of 300 digits)", {**PARTICLES, "--L1": "1e300"}, ["--L1", "GiB", "4e+302 particles"]),
+    # options a run would ignore or change silently, and the parameter each refusal blames
+    ("L1 for an eulerian run (no strip)", {"--L1": "0.5"}, ["--L1", "not an option of the eulerian column model"]),
+    ("L1 for a continuous run", {"--scheme": "continuous", "--L1": "2"}, ["--L1", "not an option"]),
+    ("L1 not a whole number of particle spacings", {**PARTICLES, "--L1": "0.074"},
+     ["--L1", "0.074 is 1.48 of them", "0.05 or 0.1"]),
+    ("L1 not a whole number of spacings, rows", {**ROWS, "--L1": "0.26"}, ["--L1", "5.2 of them"]),
+    ("wall volume 1e300, steady (the rule of every integrator)", {"--extension": "U0M", "--wall-volume": "1e300",
+                                                                 "--integrator": "steady"}, ["--wall-volume", "1e+300"]),
+    ("wall volume 1e300, rows' steady solve", {**ROWS, "--extension": "U0M", "--wall-volume": "1e300",
+                                              "--integrator": "steady"}, ["--wall-volume", "1e+300"]),
+    ("walls beyond the support: wall offset 4", {"--extension": "U0M", "--hdx": "1", "--wall-offset": "4",
+                                                 "--wall-layers": "1"}, ["--wall-offset", "5 h", "beyond the support"]),
+    ("walls beyond the support: wall offset 2, rows", {**ROWS, "--extension": "TAK", "--hdx": "1", "--wall-offset": "2"},
+     ["--wall-offset", "3 h"]),
+    ("walls at the support's rim: support 1.0000001", {"--extension": "U0M", "--hdx": "1", "--support": "1.0000001"},
+     ["--support", "1 h", "0.000894 dx, less than one spacing"]),
+    ("walls at the support's rim: support 1.0000001, ASM particles", {**PARTICLES, "--hdx": "1",
+                                                                     "--support": "1.0000001"},
+     ["--support", "ASM wall row"]),
 ]
 
 
@@ -812,6 +832,37 @@ def test_api_accepts_numpy_scalars_and_time_lists(changes, field, value):
 def test_api_support_wider_than_the_channel():
     with pytest.raises(ParameterError, match="^h:"):
         sphcore.run(RunParams(scheme="eulerian", extension="ASM", h=0.4, hdx=20))
+
+
+def test_the_walls_reach_rule_takes_the_first_support_that_crosses_a_wall_row_over_one_spacing():
+    """At h/dx = 1 the nearest wall row lies 1 h from the first fluid row: the support reaches it over
+    one spacing from R = sqrt(5/4) = 1.118 h on (params.wall_reach). Just below, refused; just above,
+    the run converges with the walls acting (a slip of a fraction of the 17-20 m/s of a fluid the
+    walls do not hold)."""
+    base = dict(scheme="eulerian", extension="U0M", h=0.1, hdx=1)
+    with pytest.raises(ParameterError, match=r"^support: 1\.11 leaves the walls out of the kernel's reach"):
+        RunParams(**base, support=1.11)
+    result = sphcore.run(RunParams(**base, support=1.12))
+    assert result.stop_reason == "converged" and abs(result.slip) < 1.0, (result.stop_reason, result.slip)
+
+
+def test_an_option_mirror_ghosts_ignore_changes_no_number_nor_the_key_and_is_said(tmp_path, capsys, monkeypatch):
+    """ASM's ghosts are the fluid's mirror images: wall_volume and wall_offset change none of its numbers,
+    so the run key leaves them out (one file for one run) and the CLI says so in one note line; for a
+    fixed wall (U0M) they act and key the run."""
+    asm = RunParams(scheme="eulerian", extension="ASM", h=0.1, hdx=2)
+    for changes in (dict(wall_volume=2.0), dict(wall_offset=0.5)):
+        assert io.run_key(asm.replace(**changes)) == io.run_key(asm)
+        np.testing.assert_array_equal(sphcore.run(asm.replace(**changes)).u, sphcore.run(asm).u)
+        u0m = asm.replace(extension="U0M")
+        assert io.run_key(u0m.replace(**changes)) != io.run_key(u0m)
+        assert not np.array_equal(sphcore.run(u0m.replace(**changes)).u, sphcore.run(u0m).u)
+    monkeypatch.setattr(cli, "_SAID", set())  # a note is said once a process
+    assert cli.main(argv_of({"--wall-volume": "2"}, tmp_path / "a.nc")) == 0
+    notes = [line for line in capsys.readouterr().err.splitlines() if "note:" in line]
+    assert notes == ["sphcore run: note: --wall-volume 2 changes nothing for ASM: its ghosts are the fluid's mirror "
+                     "images, at its depths with its volume (the run's key leaves it out)"], notes
+    assert io.read(tmp_path / "a.nc").attrs["wall_volume"] == 2.0  # the file records what was asked
 
 
 # -- size and time: params.estimate ---------------------------------------------------------

@@ -498,4 +498,4 @@ register_model(Model("lagrangian", "particles", "2D particles sliding with v = 0
                      "particles", lambda p, kernel, ext, scene: ParticleModel(build(p, kernel, ext, scene), p.mu,
                                                                               scene.gradp, scene),
                      warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, L1=0.25, t_max=1e-3),
-                     options=("jitter", "seed", "regulariser", "gap", "start"), **budget.rules(size, bounds=gap_bound)))
+                     options=("jitter", "seed", "regulariser", "gap", "start", "L1"), **budget.rules(size, bounds=gap_bound)))

@@ -497,5 +497,5 @@ def size(p) -> Size:
 
 register_model(Model("lagrangian", "rows", "rows of a lattice sliding rigidly (exact for v = 0 on the lattice)",
                      "particles", _build, warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, t_max=1e-3),
-                     options=("wall_offset", "wall_volume", "laplacian"), extra_integrators=("steady",),
+                     options=("wall_offset", "wall_volume", "laplacian", "L1"), extra_integrators=("steady",),
                      primitives=("rewind",), refuse=_refuse, **budget.rules(size)))

@@ -359,6 +359,6 @@ register_model(Model("lagrangian", "wcsph", "weakly compressible SPH: u, v, rho,
                      "particles", build,
                      warm_up_case=dict(extension="ADAMI", h=0.25, hdx=2.0, L1=0.25, t_max=1e-3),
                      options=("jitter", "seed", "regulariser", "c_sound_factor", "background_pressure", "density",
-                              "wall_density", "cfl", "wall_repulsion", "start"),
+                              "wall_density", "cfl", "wall_repulsion", "start", "L1"),
                      **budget.rules(lambda p: particles.size(p, pair="wcsph_pair"), bounds=acoustic_bound,
                                     own_check=check)))
