@@ -438,7 +438,7 @@ def check_output_path(path) -> None:
         folder, missing = path.absolute().parent, []
         while not os.path.exists(folder):  # nearest existing ancestor (False for a name too long too)
             folder, missing = folder.parent, [folder.name, *missing]
-        name_max = _name_max(folder)
+        name_max = longest_name(folder)
         for name in (*missing, path.name):
             if len(os.fsencode(name)) > name_max:
                 fail(f"the name '{name[:12]}...{name[-8:]}' is {len(os.fsencode(name))} bytes long, more than the "
@@ -465,7 +465,7 @@ def check_output_path(path) -> None:
         fail(exc.strerror or str(exc))
 
 
-def _name_max(folder) -> int:
+def longest_name(folder) -> int:
     """The longest file name (bytes) the file system of `folder` takes."""
     try:
         return os.pathconf(folder, "PC_NAME_MAX")
@@ -494,7 +494,7 @@ def _remove_stale(path: pathlib.Path) -> None:
     """Remove the temporary files a write of `path` left behind on this host when its process was
     killed (SIGKILL, a node lost: no handler ran): those whose writer (HOST-PID, :func:`temporary_prefix`)
     is this host's and no longer runs. Another host's are left alone (its processes cannot be asked)."""
-    prefix = temporary_prefix(path.name, _name_max(path.parent))
+    prefix = temporary_prefix(path.name, longest_name(path.parent))
     stem, host = prefix.rsplit(".", 2)[0] + ".", _writer().split("-")[0]
     for tmp in path.parent.glob(f"{glob.escape(stem)}{host}-*.tmp"):
         pid = tmp.name[len(stem) + len(host) + 1:].split(".")[0]
@@ -592,7 +592,7 @@ def write(result, path, command: str | None = None, same_run: bool = False) -> p
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         _remove_stale(path)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=temporary_prefix(path.name, _name_max(path.parent)),
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=temporary_prefix(path.name, longest_name(path.parent)),
                                    suffix=".tmp")
     except OSError as exc:
         _remove_empty(made)

@@ -61,6 +61,9 @@ ANSWERS = {"lagrangian_claims": "lagrangian_answer", "lagrangian_claims_full": "
 #: constants, becomes t_max (s) of the config's physics (:func:`params`)
 PLAN_FIELDS = {"t_max_modes"}
 FIELDS = {f.name for f in dataclasses.fields(RunParams)}
+#: the run options that are numbers, which the config may write as fractions ("1/1000"): a case name
+#: labels them as it labels h ('1-1000'), whichever way they are written
+NUMBERS = {f.name for f in dataclasses.fields(RunParams) if f.type == "float"} | PLAN_FIELDS
 #: a particle run of more than this many particles is a job of its own, with two threads
 HEAVY_MODELS, HEAVY_PARTICLES = ("particles", "wcsph"), 5000
 #: reports that are lists of independent cases: a disabled scheme takes its
@@ -73,6 +76,10 @@ NAME_RULE = "letters, digits, '_', '-' and '.', starting with a letter or a digi
 #: (minutes: the process start, the imports and numba's cache loads; the estimate is good to 2x)
 RUNTIME_FACTOR, RUNTIME_MARGIN_MIN = 2.0, 5
 RUN_RULE = "runs_"  # a job's rule is named RUN_RULE + its name
+
+
+#: the longest path (bytes, the working directory's included) the pipeline makes: PATH_MAX on Linux
+PATH_MAX = 4096
 
 
 class ConfigError(ValueError):
@@ -117,6 +124,25 @@ def case_name(pattern: str, labels: dict, key: str) -> str:
                       f"(placeholders: {', '.join(f'{{{n}}}' for n in sorted(labels))})")
     return check_name("".join(text + (labels[field] if field is not None else "") for text, field, _, _ in parts),
                       key, "case name")
+
+
+def check_length(path: str, key: str, name_max: int) -> str:
+    """`path` (relative to the working directory) if each of its names fits `name_max` bytes (the
+    file system's, `io.longest_name`) and the whole, from the root, PATH_MAX; else a ConfigError
+    naming `key`: found when the config is read, not by the job that would write it."""
+    def cut(text):
+        return text if len(text) <= 60 else f"{text[:30]}...{text[-20:]}"
+
+    for part in path.split("/"):
+        size = len(os.fsencode(part))
+        if size > name_max:
+            fail(key, f"makes the file name '{cut(part)}', {size} bytes long, more than the {name_max} a name may "
+                      "have here; shorten it")
+    size = len(os.fsencode(os.path.abspath(path)))
+    if size >= PATH_MAX:
+        fail(key, f"makes the path '{cut(path)}', {size} bytes long from {cut(os.getcwd())}, more than the "
+                  f"{PATH_MAX - 1} a path may have; shorten it")
+    return path
 
 
 # -- schema ---------------------------------------------------------------------------
@@ -266,7 +292,7 @@ def sweep(spec: dict, key: str) -> list[tuple[dict, dict]]:
     out = []
     for combo in itertools.product(*(fields[n] for n in lists)):
         one = dict(fields, **dict(zip(lists, combo)))
-        labels = {n: (label(number(v, f"{key}.{n}")) if n in ("h", "hdx") or isinstance(v, (int, float)) and
+        labels = {n: (label(number(v, f"{key}.{n}")) if n in NUMBERS or isinstance(v, (int, float)) and
                       not isinstance(v, bool) else str(v)) for n, v in one.items()}
         out.append((one, labels))
     return out
@@ -414,6 +440,8 @@ class Plan:
             fail("experiment", f"{self.experiment!r} is reserved: {RESULTS}/{reserved}/ holds {RESERVED[reserved]}; "
                                "name another experiment")
         self.root = f"{RESULTS}/{self.experiment}"
+        self.name_max = io.longest_name(".")  # every path the plan makes is checked against it (check_length)
+        check_length(self.manifest, "experiment", self.name_max)
         self.base_experiment = None  # config.yaml's, the paper's (set by `load`)
         self.physics = dict(config["physics"])
         self.runs: dict[str, RunParams] = {}
@@ -437,14 +465,16 @@ class Plan:
         if not pathlib.PurePosixPath(path).is_relative_to(f"{self.root}/runs") or ".." in path.split("/"):
             fail(key, f"{path} would lie outside the experiment's folder {self.root}/runs")
         if path not in self.runs:
+            job = re.sub(r"\W", "_", job)
+            for made in (path, Job(job, self.root).log, Job(job, self.root).benchmark):
+                check_length(made, key, self.name_max)
             self.runs[path] = p
             self.origin[path] = (study, case)
             kind = schemes.get(p.scheme).model(p.model).kind
             # first the particle-kind jobs (rows, particles, wcsph: the long ones), then the grids'
             # (most products read them), then the cases'
             priority = 2 if kind == "particles" else 1 if study == "grid" else 0
-            self.placement[path] = Placement(re.sub(r"\W", "_", job), threads, heavy, kind, priority, cost.seconds,
-                                             cost.memory)
+            self.placement[path] = Placement(job, threads, heavy, kind, priority, cost.seconds, cost.memory)
         return path
 
     def grid_path(self, p: RunParams) -> str:
@@ -525,6 +555,8 @@ class Plan:
 
     # products -----------------------------------------------------------------------
     def _product(self, name, kind, inputs, outputs, options, code=("post",), on_demand=False):
+        for path in (*outputs.values(), f"{self.root}/provenance/{name}.json"):
+            check_length(path, "experiment", self.name_max)  # the product's names are sphcore's own
         self.products[name] = Product(name, kind, sorted(set(inputs)), outputs, canonical(options), code, on_demand,
                                       f"{self.root}/provenance/{name}.json")
 
@@ -709,7 +741,9 @@ def check_folder(plan: Plan, root=".") -> None:
     (``results/mine -> paper`` would write the paper's figures), and the folder may not lie in the
     folder of another experiment of this checkout (the paper's, or a RESERVED one; `plan` as
     :func:`load` makes it): a link to another disk goes above it (``results -> /scratch/results``).
-    Lists the folder and reads no file (docs/pipeline.md: ms for the paper's) and changes nothing."""
+    Every folder of it must be writable (or, before its first run, the nearest folder above it): a
+    read-only one is refused here, not when Snakemake's first job fails on it. Lists the folder and
+    reads no file (docs/pipeline.md: ms for the paper's) and changes nothing."""
     folder = pathlib.Path(root, plan.root)
     why = "the pipeline writes an experiment only into a folder of its own: remove the link or name another experiment"
     if folder.is_symlink():
@@ -719,9 +753,19 @@ def check_folder(plan: Plan, root=".") -> None:
         theirs = (ROOT / RESULTS / other).resolve()
         if where == theirs or theirs in where.parents:
             fail("experiment", f"{folder} is {where}, inside {theirs}, the folder of experiment {other!r}; {why}")
-    folders = [folder] if folder.is_dir() else []
+    nearest = folder
+    while not nearest.is_dir() and nearest != nearest.parent:  # the folder the first write makes folders in
+        nearest = nearest.parent
+    folders = [str(nearest)]
     while folders:
-        with os.scandir(folders.pop()) as entries:
+        where = folders.pop()
+        if not os.access(where, os.W_OK | os.X_OK):
+            read_only = os.statvfs(where).f_flag & os.ST_RDONLY
+            fail("experiment", f"{where} is not writable ({'a read-only file system' if read_only else 'no permission'})"
+                               f": the experiment's files are written into it; make it writable or work elsewhere")
+        if not pathlib.Path(where).is_relative_to(folder):
+            continue
+        with os.scandir(where) as entries:
             for entry in entries:
                 if entry.is_symlink():
                     fail("experiment", f"{entry.path} is a symbolic link (to {os.readlink(entry.path)}); {why}")

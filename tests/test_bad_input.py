@@ -730,6 +730,31 @@ def test_the_pipeline_refuses_to_write_an_experiment_through_a_link(make, words,
         assert word in message, (word, message)
 
 
+@pytest.mark.parametrize("where", ["results/ci/runs", "results"])
+def test_the_pipeline_refuses_a_read_only_experiment_folder_before_any_job(where, tmp_path, read_only):
+    """A read-only runs/ (or results/, before the experiment's first run) is refused when the
+    workflow is read (pipeline.check_folder), in one line naming it: Snakemake crashed with an
+    OSError in its first job's preparation."""
+    read_only(tmp_path / where)
+    with pytest.raises(pipeline.ConfigError) as info:
+        pipeline.check_folder(pipeline.load(_ci_config()), tmp_path)
+    message = str(info.value)
+    assert message.startswith(f"config error: experiment: {tmp_path / where} is not writable") and "\n" not in message
+
+
+def test_a_fraction_in_a_case_name_is_labelled_as_the_number_it_is():
+    """{tol} written "1/1000", as the docs allow for any number, names the case as 0.001 does
+    ('t1-1000'), and the run's tol is 0.001."""
+    names = {}
+    for tol in ("1/1000", 0.001):
+        config = _ci_config()
+        _case("t{tol}_{extension}", tol=tol)(config)
+        plan = pipeline.load(config)
+        names[tol] = [(path, p.tol) for path, p in plan.runs.items() if "/startup/t" in path]
+    assert names["1/1000"] == names[0.001] and len(names[0.001]) == 1
+    assert "/startup/t1-1000_ASM_" in names[0.001][0][0] and names[0.001][0][1] == 0.001
+
+
 def test_a_results_folder_on_another_disk_is_written(tmp_path):
     """A link above the experiments (results -> a scratch disk) is how one puts them elsewhere: taken."""
     (tmp_path / "scratch" / "results").mkdir(parents=True)
@@ -919,9 +944,9 @@ def _ci_config() -> dict:
     return yaml.safe_load((pathlib.Path(__file__).parent / "config.ci.yaml").read_text())
 
 
-def _case(name):
+def _case(name, **spec):
     return lambda c: c["reports"]["startup"]["cases"].__setitem__(
-        name, {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6})
+        name, {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6, **spec})
 
 
 #: bad configs: (id, edit of the tiny config, the key its one line names, words the line holds)
@@ -952,6 +977,17 @@ CONFIG_CASES = [
      ["'Reports' is reserved"]),
     ("the paper's experiment in capitals", lambda c: c.__setitem__("experiment", "Paper"), "experiment",
      ["'Paper' differs from 'paper'", "only in case"]),
+    # every path the config makes fits the file system (255 bytes a name), found before any job
+    ("an experiment name of 300 characters", lambda c: c.__setitem__("experiment", "e" * 300), "experiment",
+     ["300 bytes long", "more than the 255"]),
+    ("a case name of 250 characters", _case("c" * 250 + "_{extension}"), f"reports.startup.{'c' * 250}_{{extension}}",
+     ["_ASM_", "bytes long", "more than the 255"]),
+    ("a {tol} of 1e-300 in a case name (a label of 300 digits)",
+     _case("t{tol}_{extension}", tol=1e-300), "reports.startup.t{tol}_{extension}", ["322 bytes long"]),
+    ("a heavy case whose job's log name is too long, its run file's not",
+     lambda c: c["reports"]["tak_question"]["cases"].__setitem__("p" * 236 + "_{extension}", {
+         "scheme": "lagrangian", "model": "particles", "extension": "TAK", "h": "1/10", "hdx": 2, "L1": 13,
+         "tol": 1e-3}), f"reports.tak_question.{'p' * 236}_{{extension}}", ["tak_question_ppp", ".log'", "257 bytes"]),
     ("a figure sphcore does not draw", lambda c: c["figures"].__setitem__(
         "fig99", {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6}), "figures.fig99",
      ["unknown key", "fig17"]),
@@ -996,6 +1032,9 @@ CAMPAIGN = {
     "the pipeline: a manifest cut short": lambda: 1,
     "open_runs: a listed run without its file": lambda: 1,
     "experiments written through a link (LINK_CASES)": lambda: len(LINK_CASES),
+    "the pipeline: a read-only runs/ or results/": lambda: 2,
+    "the pipeline: a fraction in a case name": lambda: 1,
+    "walls just out of reach (the rule's edge)": lambda: 1,
 }
 
 

@@ -290,38 +290,6 @@ def tiny_run(out, env, cwd=ROOT):
     return warnings
 
 
-@pytest.fixture
-def read_only(tmp_path):
-    """make(folder): that folder becomes read-only for everyone, root included (a read-only tmpfs
-    as root, chmod 0555 otherwise), keeping what was copied into it beforehand."""
-    mounted = []
-
-    def make(folder, fill=None):
-        folder.mkdir(parents=True, exist_ok=True)
-        if os.geteuid() == 0:
-            if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", str(folder)],
-                              capture_output=True).returncode != 0:
-                pytest.skip("root, but cannot mount a tmpfs")
-            mounted.append(folder)
-            if fill:
-                fill(folder)
-            subprocess.run(["mount", "-o", "remount,ro", str(folder)], check=True)
-        else:
-            if fill:
-                fill(folder)
-            for path in [folder, *folder.rglob("*")]:
-                if path.is_dir():
-                    path.chmod(0o555)
-        return folder
-
-    yield make
-    for folder in reversed(mounted):
-        subprocess.run(["umount", "-l", str(folder)], capture_output=True)
-    for path in tmp_path.rglob("*"):
-        if path.is_dir() and not path.is_symlink():
-            path.chmod(0o755)
-
-
 @pytest.mark.slow  # a cold numba compile in a subprocess
 def test_a_truncated_cache_file_costs_a_recompile_and_one_warning(tmp_path):
     env = clean_env(XDG_CACHE_HOME=tmp_path / "cache")

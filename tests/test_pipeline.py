@@ -204,8 +204,9 @@ def test_an_equal_config_in_another_order_plans_the_same(plan):
 
 def test_a_run_key_covers_every_parameter_but_the_threads():
     """Changing any RunParams field (read from dataclasses.fields: a new field is covered as it
-    comes) changes the key; the threads do not; a field at its default is not in the key."""
-    base = RunParams(scheme="lagrangian", extension="ASM", h=0.1, hdx=2, model="wcsph")
+    comes) changes the key; the threads do not, nor, for ASM, the fields its mirror ghosts ignore
+    (RunParams.ignored); a field at its default is not in the key."""
+    base = RunParams(scheme="lagrangian", extension="U0M", h=0.1, hdx=2, model="wcsph")
     assert io._key_fields(RunParams(scheme="eulerian", extension="ASM", h=0.05, hdx=20)) == \
         {"scheme": "eulerian", "extension": "ASM", "h": 0.05, "hdx": 20.0}
     for f in dataclasses.fields(RunParams):
@@ -219,6 +220,12 @@ def test_a_run_key_covers_every_parameter_but_the_threads():
         object.__setattr__(other, f.name, changed)  # the key reads the values, valid or not
         assert (io.run_key(other) == io.run_key(base)) == (f.name in io.NOT_IN_KEY), f.name
     assert io.NOT_IN_KEY == ("threads",)
+    asm = base.replace(extension="ASM")
+    assert asm.ignored == ("wall_offset", "wall_volume") and base.ignored == ()
+    for name in asm.ignored:
+        other = copy.copy(asm)
+        object.__setattr__(other, name, getattr(asm, name) + 0.125)
+        assert io.run_key(other) == io.run_key(asm), name
 
 
 def _bad(edit):
