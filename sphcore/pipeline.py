@@ -443,7 +443,7 @@ class Plan:
         self.name_max = io.longest_name(".")  # every path the plan makes is checked against it (check_length)
         check_length(self.manifest, "experiment", self.name_max)
         self.base_experiment = None  # config.yaml's, the paper's (set by `load`)
-        self.physics = dict(config["physics"])
+        self.physics = {k: number(v, f"physics.{k}") if k in NUMBERS else v for k, v in config["physics"].items()}
         self.runs: dict[str, RunParams] = {}
         self.origin: dict[str, tuple[str, str]] = {}  # path -> (study, case): "grid" or the report's name
         self.placement: dict[str, Placement] = {}

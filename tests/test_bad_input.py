@@ -755,6 +755,28 @@ def test_a_fraction_in_a_case_name_is_labelled_as_the_number_it_is():
     assert "/startup/t1-1000_ASM_" in names[0.001][0][0] and names[0.001][0][1] == 0.001
 
 
+#: numbers the config may write as fractions, as config.yaml says of every number: (where, set it)
+FRACTIONS = [
+    ("physics.tol", lambda c, v: c["physics"].__setitem__("tol", v), "1/1000", 0.001),
+    ("physics.mu", lambda c, v: c["physics"].__setitem__("mu", v), "11/10", 1.1),
+    ("physics.gradp", lambda c, v: c["physics"].__setitem__("gradp", v), "-4/1", -4.0),
+    ("physics.support", lambda c, v: c["physics"].__setitem__("support", v), "7/2", 3.5),
+    ("a case's t_max_modes", lambda c, v: c["reports"]["lagrangian_claims"]["cases"][
+        "rowsw_{extension}_h{h}"].__setitem__("t_max_modes", v), "13/2", 6.5),
+]
+
+
+@pytest.mark.parametrize("edit, fraction, decimal", [c[1:] for c in FRACTIONS], ids=[c[0] for c in FRACTIONS])
+def test_a_number_written_as_a_fraction_plans_what_its_decimal_plans(edit, fraction, decimal):
+    """The schema took only numbers for the physics and t_max_modes: '1/1000' was refused."""
+    plans = []
+    for value in (fraction, decimal):
+        config = _ci_config()
+        edit(config, value)
+        plans.append(pipeline.load(config))
+    assert plans[0].same_as(plans[1]) and plans[0].manifest_text() == plans[1].manifest_text()
+
+
 def test_a_results_folder_on_another_disk_is_written(tmp_path):
     """A link above the experiments (results -> a scratch disk) is how one puts them elsewhere: taken."""
     (tmp_path / "scratch" / "results").mkdir(parents=True)
@@ -1033,7 +1055,6 @@ CAMPAIGN = {
     "open_runs: a listed run without its file": lambda: 1,
     "experiments written through a link (LINK_CASES)": lambda: len(LINK_CASES),
     "the pipeline: a read-only runs/ or results/": lambda: 2,
-    "the pipeline: a fraction in a case name": lambda: 1,
     "walls just out of reach (the rule's edge)": lambda: 1,
 }
 

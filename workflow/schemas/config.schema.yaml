@@ -11,6 +11,16 @@ $defs:
   number_text:
     type: string
     pattern: '^\s*-?[0-9]+(\.[0-9]*)?([eE][-+]?[0-9]+)?\s*(/\s*[0-9]*[1-9][0-9]*(\.[0-9]*)?\s*)?$'
+  real:
+    description: "a number, or a fraction like -49/5"
+    anyOf:
+      - {type: number}
+      - {$ref: "#/$defs/number_text"}
+  support:
+    description: "a kernel support > 1 (in units of h), as a number or a fraction like 7/2"
+    anyOf:
+      - {type: number, exclusiveMinimum: 1}
+      - {$ref: "#/$defs/number_text"}
   positive:
     description: "a number > 0, or a fraction like 1/20"
     anyOf:
@@ -112,7 +122,7 @@ $defs:
                description: "the outcome the case must have: converged, t_max, diverged or first_step_only"}
       measure: {enum: [none, wall_laplacian, row_std], default: none}
       label: {type: string, description: "what the case stands for in its report"}
-      t_max_modes: {type: number, exclusiveMinimum: 0,
+      t_max_modes: {$ref: "#/$defs/positive",
                     description: "the run's end in slowest-mode time constants 1/(pi^2 nu), instead of t_max (s)"}
       stability_bound: {type: boolean, description: "false: leave the operator bound out (true or false, not text)"}
       kernel_dim: {type: integer, enum: [1, 2, 3]}
@@ -178,18 +188,18 @@ properties:
     required: [gradp, mu, rho, tol, t_max, kernel]
     properties:
       scene: {$ref: "#/$defs/scene", default: poiseuille}
-      gradp: {type: number, description: "pressure gradient (Pa/m)"}
-      mu: {type: number, exclusiveMinimum: 0, description: "dynamic viscosity (Pa s)"}
-      rho: {type: number, exclusiveMinimum: 0, description: "density (kg/m^3)"}
-      tol: {type: number, exclusiveMinimum: 0, description: "eq. (18) stopping tolerance (Pa/m)"}
-      t_max: {type: number, exclusiveMinimum: 0, description: "end time (s)"}
+      gradp: {$ref: "#/$defs/real", description: "pressure gradient (Pa/m)"}
+      mu: {$ref: "#/$defs/positive", description: "dynamic viscosity (Pa s)"}
+      rho: {$ref: "#/$defs/positive", description: "density (kg/m^3)"}
+      tol: {$ref: "#/$defs/positive", description: "eq. (18) stopping tolerance (Pa/m)"}
+      t_max: {$ref: "#/$defs/positive", description: "end time (s)"}
       kernel: {enum: [gaussian]}
-      support: {type: number, exclusiveMinimum: 1, default: 3.0}
+      support: {$ref: "#/$defs/support", default: 3.0}
       kernel_dim: {type: integer, enum: [1, 2, 3], default: 2}
-      c_visc: {type: number, exclusiveMinimum: 0, default: 0.125}
-      c_force: {type: number, exclusiveMinimum: 0, default: 0.25}
-      dt_factor: {type: number, exclusiveMinimum: 0, default: 0.9}
-      u_top: {type: number, default: 1.0}
+      c_visc: {$ref: "#/$defs/positive", default: 0.125}
+      c_force: {$ref: "#/$defs/positive", default: 0.25}
+      dt_factor: {$ref: "#/$defs/positive", default: 0.9}
+      u_top: {$ref: "#/$defs/real", default: 1.0}
   continuous: {$ref: "#/$defs/grid"}
   eulerian: {$ref: "#/$defs/grid"}
   lagrangian: {$ref: "#/$defs/grid"}
