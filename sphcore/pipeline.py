@@ -260,6 +260,13 @@ def canonical(value):
     return value
 
 
+def in_registry_order(names, registry) -> list:
+    """`names` in the order of `registry`: a product draws its extensions (integrators) in one
+    order, so that the config's lists in another order change none of its options."""
+    order = list(registry)
+    return sorted(names, key=order.index)
+
+
 def first_difference(a, b, key: str = "") -> str | None:
     """The first key at which two configs differ, with both values, or None when they are equal."""
     if isinstance(a, dict) and isinstance(b, dict):
@@ -579,11 +586,14 @@ class Plan:
 
     def _selection_options(self, panel: dict, key: str) -> dict:
         """A figure panel's selection as plain values (numbers parsed; a list of h or h/dx sorted:
-        it selects runs, whose order the figure sets) plus its plot options."""
+        it selects runs, whose order the figure sets; extensions and integrators in the registries'
+        order, in which the figure draws them) plus its plot options."""
         out = {}
         for k, v in panel.items():
             if k in ("h", "hdx", "t_max_plot"):
                 out[k] = sorted(number(x, f"{key}.{k}") for x in v) if isinstance(v, list) else number(v, f"{key}.{k}")
+            elif k in ("extensions", "integrators"):  # drawn in the registry's order, whichever the config's
+                out[k] = in_registry_order(v, extensions.REGISTRY if k == "extensions" else integrators.REGISTRY)
             else:
                 out[k] = v
         return out
@@ -607,8 +617,9 @@ class Plan:
         for name, entry in self.config["tables"].items():
             outputs = {"csv": f"{self.root}/tables/{name}.csv", "md": f"{self.root}/tables/{name}.md"}
             if name == "laplacian_boundary":
-                options = {"extensions_": entry["extensions"], "powers": entry["powers"],
-                           "hs": [number(h, f"tables.{name}.h[{i}]") for i, h in enumerate(entry["h"])],
+                hs = [number(h, f"tables.{name}.h[{i}]") for i, h in enumerate(entry["h"])]
+                options = {"extensions_": in_registry_order(entry["extensions"], extensions.REGISTRY),
+                           "powers": sorted(entry["powers"]), "hs": sorted(hs, reverse=True),  # coarse to fine
                            "hdx_continuous": number(entry["hdx_continuous"], f"tables.{name}.hdx_continuous"),
                            "hdx_eulerian": number(entry["hdx_eulerian"], f"tables.{name}.hdx_eulerian"),
                            **{k: self.physics[k] for k in ("kernel", "kernel_dim", "support")}}

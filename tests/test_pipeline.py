@@ -178,8 +178,9 @@ def test_t_max_modes_sets_t_max_from_the_physics():
 
 
 def _reordered(config):
-    """`config` with every mapping's keys in reverse order and the grids' lists reversed (a figure's
-    h list too, not its extensions: they set the legend's order)."""
+    """`config` with every mapping's keys in reverse order and the grids' lists reversed, every
+    figure's (h, extensions, integrators) and laplacian_boundary's too: a figure draws its
+    extensions in the registry's order, whichever order the config lists them in."""
     def flip(value):
         if isinstance(value, dict):
             return {k: flip(value[k]) for k in reversed(list(value))}
@@ -190,7 +191,15 @@ def _reordered(config):
         for key in ("extensions", "h", "hdx", "integrators"):
             if key in out[scheme]:
                 out[scheme][key] = list(reversed(out[scheme][key]))
-    out["figures"]["fig07"]["h"] = list(reversed(out["figures"]["fig07"]["h"]))
+    for entry in out["figures"].values():
+        for panel in entry.get("panels", [entry]):
+            for key in ("extensions", "h", "integrators"):
+                if isinstance(panel.get(key), list):
+                    panel[key] = list(reversed(panel[key]))
+    for key in ("extensions", "h", "powers"):
+        table = out["tables"]["laplacian_boundary"]
+        if key in table:
+            table[key] = list(reversed(table[key]))
     return out
 
 
