@@ -1098,6 +1098,9 @@ def open_runs(folder):
     a selection, or :func:`read` of one ``path``. Raises RunFileError naming a missing folder, one
     without run files, a bad file, a bad manifest (:func:`read_manifest`) or a file that holds
     another run than the manifest's row of its path (its key: a file copied onto another's path)."""
+    if isinstance(folder, (str, bytes)) and not folder.strip():  # Path('') is the working directory, .venv and all
+        raise RunFileError(f"open_runs: the folder is an empty path {folder!r} (give the runs' folder; '.' for the "
+                           "working directory)")
     folder = pathlib.Path(folder)
     if not folder.is_dir():
         raise RunFileError(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")

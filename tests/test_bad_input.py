@@ -591,11 +591,14 @@ FOLDER_CASES = [
     ("an empty folder", lambda tmp: tmp, ["no run files"]),
     ("a missing folder", lambda tmp: tmp / "missing_dir", ["missing_dir", "no such folder"]),
     ("a file", lambda tmp: io.write(fake_result(), tmp / "one.nc"), ["one.nc", "not a folder"]),
+    ("an empty path (the working directory, .venv and all)", lambda tmp: "", ["empty path ''", "'.' for"]),
+    ("a blank path", lambda tmp: "  ", ["empty path '  '"]),
 ]
 
 
 @pytest.mark.parametrize("make, words", [c[1:] for c in FOLDER_CASES], ids=[c[0] for c in FOLDER_CASES])
-def test_open_runs_says_what_the_folder_is(make, words, tmp_path):
+def test_open_runs_says_what_the_folder_is(make, words, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # an empty path would read the working directory
     with pytest.raises(io.RunFileError) as info:
         sphcore.open_runs(make(tmp_path))
     for word in words:
