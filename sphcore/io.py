@@ -976,7 +976,7 @@ def _stack(scans, paths, origins):
 
 def scalars(paths, origins=None):
     """The runs `paths` as one xarray Dataset along ``run``: every scalar variable (NaN where a
-    run has none, e.g. slip_naive of the continuous scheme) and, as coordinates that together
+    run has none, e.g. v_rms_rel of any model but wcsph) and, as coordinates that together
     index ``run`` (``ds.sel`` takes any combination of them), ORIGIN (`origins`, {path: (experiment,
     study, case)}; "" where not given), every RunParams field (``hdx`` as requested) and OUTCOME
     (``hdx_used``, ``stop_reason``, the file ``path`` ...). A path given twice is one run. No
