@@ -18,6 +18,7 @@ import contextlib
 import dataclasses
 import fractions
 import os
+import pathlib
 import re
 import shlex
 import signal
@@ -432,7 +433,7 @@ def _batch(args: argparse.Namespace) -> int:
     """Every run checked first (a bad one stops the batch before any work, naming it; two runs
     may not write one file), then run in order; 0 when every file was written (a diverged run
     too: the pipeline's hard cases diverge on purpose)."""
-    runs, outputs = [], {}
+    runs, outputs, folders = [], {}, {}  # {real path of an output: its run}, {each folder above one: its run}
     for i, text in enumerate(args.runs, 1):
         where = f"run {i} of {len(args.runs)} ({_show(text, 80)})"
         try:
@@ -443,10 +444,19 @@ def _batch(args: argparse.Namespace) -> int:
             raise UsageError(f"sphcore batch: error: {where}: {exc}") from None
         except UsageError as exc:
             raise UsageError(f"sphcore batch: error: {where}: {str(exc).partition(': error: ')[2]}") from None
-        same = outputs.setdefault(os.path.realpath(out), i)
+        real = os.path.realpath(out)
+        same = outputs.setdefault(real, i)
         if same != i:
             raise UsageError(f"sphcore batch: error: {where}: argument --out: {out} is also the output of run "
                              f"{same}; each run needs a file of its own")
+        above = [str(folder) for folder in pathlib.PurePath(real).parents]
+        nested = folders.get(real) or next((outputs[f] for f in above if f in outputs), None)
+        if nested is not None:  # one file would have to be the other's folder: found before any work
+            inside = real in folders
+            raise UsageError(f"sphcore batch: error: {where}: argument --out: {out} "
+                             f"{'is a folder of' if inside else 'lies inside'} the output of run {nested} "
+                             f"({runs[nested - 1][1]}); a run's file cannot be another's folder")
+        folders.update((folder, i) for folder in above)
         runs.append((params, out, tokens, where))
     status = 0
     for params, out, tokens, where in runs:
