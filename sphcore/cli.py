@@ -309,10 +309,9 @@ def _prepare(args: argparse.Namespace, prog: str, threads: int | None = None, sa
     except ParameterError as exc:
         raise UsageError(f"{prog}: error: {_flagged(exc)}") from None
     defaults = {f.name: f.default for f in dataclasses.fields(RunParams)}
-    for name in params.ignored:
+    for name, why in params.ignored.items():
         if getattr(params, name) != defaults[name]:
-            _note(prog, f"{FLAGS[name]} {getattr(params, name):g} changes nothing for {params.extension}: its ghosts "
-                        "are the fluid's mirror images, at its depths with its volume (the run's key leaves it out)")
+            _note(prog, f"{FLAGS[name]} {getattr(params, name):g} changes nothing: {why} (the run's key leaves it out)")
     if cost.seconds > LONG_RUN_S:
         print(f"{prog}: note: {args.out}: this run may take {cost.describe()}; a run that converges stops "
               "sooner (a rough estimate, docs/cli.md)", file=sys.stderr)

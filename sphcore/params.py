@@ -305,11 +305,23 @@ class RunParams:
         return self.mu / self.rho
 
     @property
-    def ignored(self) -> tuple:
-        """The fields this run takes that change none of its numbers: the mirror ghosts of an
-        extension such as ASM are the fluid's mirror images, at its depths with its volume
-        (docs/schemes.md), whatever wall_offset and wall_volume say."""
-        return MIRROR_IGNORES if registry.EXTENSIONS[self.extension].wall_points == "mirror" else ()
+    def ignored(self) -> dict:
+        """{field: why it changes none of this run's numbers} of the fields the run takes and leaves
+        unused (docs/cli.md): the mirror ghosts of an extension such as ASM are the fluid's mirror
+        images, at its depths with its volume (docs/schemes.md), whatever wall_offset and wall_volume
+        say; the seed draws nothing without a jitter; u_top moves only couette's top wall and u_plug
+        starts only the plug scene (`sphcore.scenes`). A run's key leaves them out."""
+        out = {}
+        if registry.EXTENSIONS[self.extension].wall_points == "mirror":
+            why = f"{self.extension}'s ghosts are the fluid's mirror images, at its depths with its volume"
+            out |= dict.fromkeys(MIRROR_IGNORES, why)
+        if self.jitter == 0.0:
+            out["seed"] = "the seed draws the jitter, and the run has none (jitter 0)"
+        if self.scene != "couette":
+            out["u_top"] = f"only the couette scene moves the top wall, not {self.scene}"
+        if self.scene != "plug":
+            out["u_plug"] = f"only the plug scene starts from a plug, not {self.scene}"
+        return out
 
     def replace(self, **changes) -> "RunParams":
         """A copy with `changes`; a new scheme takes its own default model and integrator

@@ -900,23 +900,59 @@ def test_the_walls_reach_rule_takes_the_first_support_that_crosses_a_wall_row_ov
     assert result.stop_reason == "converged" and abs(result.slip) < 1.0, (result.stop_reason, result.slip)
 
 
-def test_an_option_mirror_ghosts_ignore_changes_no_number_nor_the_key_and_is_said(tmp_path, capsys, monkeypatch):
-    """ASM's ghosts are the fluid's mirror images: wall_volume and wall_offset change none of its numbers,
-    so the run key leaves them out (one file for one run) and the CLI says so in one note line; for a
-    fixed wall (U0M) they act and key the run."""
-    asm = RunParams(scheme="eulerian", extension="ASM", h=0.1, hdx=2)
-    for changes in (dict(wall_volume=2.0), dict(wall_offset=0.5)):
-        assert io.run_key(asm.replace(**changes)) == io.run_key(asm)
-        np.testing.assert_array_equal(sphcore.run(asm.replace(**changes)).u, sphcore.run(asm).u)
-        u0m = asm.replace(extension="U0M")
-        assert io.run_key(u0m.replace(**changes)) != io.run_key(u0m)
-        assert not np.array_equal(sphcore.run(u0m.replace(**changes)).u, sphcore.run(u0m).u)
+EULERIAN = dict(scheme="eulerian", extension="ASM", h=0.1, hdx=2)
+SHORT_PARTICLES = dict(scheme="lagrangian", model="particles", extension="U0M", h=0.1, hdx=2, L1=0.2, t_max=0.01)
+#: (id, a run, a field it ignores and a value, the run's change under which the field acts)
+IGNORED_FIELDS = [
+    ("ASM: wall_volume", EULERIAN, ("wall_volume", 2.0), dict(extension="U0M")),
+    ("ASM: wall_offset", EULERIAN, ("wall_offset", 0.5), dict(extension="U0M")),
+    ("no jitter: seed", SHORT_PARTICLES, ("seed", 3), dict(jitter=0.1)),
+    ("poiseuille: u_top", EULERIAN, ("u_top", 5.0), dict(scene="couette")),
+    ("couette: u_plug", {**EULERIAN, "scene": "couette"}, ("u_plug", 2.0), dict(scene="plug")),
+]
+
+
+@pytest.mark.parametrize("fields, field, acts", [c[1:] for c in IGNORED_FIELDS], ids=[c[0] for c in IGNORED_FIELDS])
+def test_a_field_a_run_ignores_changes_none_of_its_numbers_nor_its_key(fields, field, acts):
+    """RunParams.ignored: the field leaves every number of the run as it was, so its key leaves it out
+    (one file for one run); where the field acts, it changes the numbers and the key."""
+    name, value = field
+    run = RunParams(**fields)
+    assert name in run.ignored
+    assert io.run_key(run.replace(**{name: value})) == io.run_key(run)
+    np.testing.assert_array_equal(sphcore.run(run.replace(**{name: value})).u, sphcore.run(run).u)
+    used = run.replace(**acts)
+    assert name not in used.ignored and io.run_key(used.replace(**{name: value})) != io.run_key(used)
+    assert not np.array_equal(sphcore.run(used.replace(**{name: value})).u, sphcore.run(used).u)
+
+
+#: options a run takes and ignores: (id, changes to GOOD, the field, the note's words); each runs,
+#: says so in one note line, records the value asked for and keys its file as the run without it
+IGNORED_CASES = [
+    ("wall volume for ASM", {"--wall-volume": "2"}, "wall_volume",
+     "--wall-volume 2 changes nothing: ASM's ghosts are the fluid's mirror images, at its depths with its volume"),
+    ("wall offset for ASM, rows", {**ROWS, "--wall-offset": "0.25"}, "wall_offset",
+     "--wall-offset 0.25 changes nothing: ASM's"),
+    ("a seed without a jitter", {**PARTICLES, "--seed": "3", "--t-max": "0.01"}, "seed",
+     "--seed 3 changes nothing: the seed draws the jitter, and the run has none (jitter 0)"),
+    ("u_top for poiseuille", {"--u-top": "5"}, "u_top",
+     "--u-top 5 changes nothing: only the couette scene moves the top wall"),
+    ("u_plug for couette", {"--scene": "couette", "--u-plug": "2"}, "u_plug",
+     "--u-plug 2 changes nothing: only the plug scene"),
+]
+
+
+@pytest.mark.parametrize("changes, name, note", [c[1:] for c in IGNORED_CASES], ids=[c[0] for c in IGNORED_CASES])
+def test_an_option_the_run_ignores_is_said_in_one_note_and_left_out_of_the_key(changes, name, note, tmp_path, capsys,
+                                                                               monkeypatch):
     monkeypatch.setattr(cli, "_SAID", set())  # a note is said once a process
-    assert cli.main(argv_of({"--wall-volume": "2"}, tmp_path / "a.nc")) == 0
+    assert cli.main(argv_of(changes, tmp_path / "a.nc")) == 0
     notes = [line for line in capsys.readouterr().err.splitlines() if "note:" in line]
-    assert notes == ["sphcore run: note: --wall-volume 2 changes nothing for ASM: its ghosts are the fluid's mirror "
-                     "images, at its depths with its volume (the run's key leaves it out)"], notes
-    assert io.read(tmp_path / "a.nc").attrs["wall_volume"] == 2.0  # the file records what was asked
+    assert len(notes) == 1 and notes[0].startswith(f"sphcore run: note: {note}"), notes
+    assert notes[0].endswith("(the run's key leaves it out)")
+    p = io.run_params(io.read(tmp_path / "a.nc").attrs)
+    default = {f.name: f.default for f in dataclasses.fields(RunParams)}[name]
+    assert getattr(p, name) != default and io.run_key(p) == io.run_key(p.replace(**{name: default}))
 
 
 # -- size and time: params.estimate ---------------------------------------------------------

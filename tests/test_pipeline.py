@@ -213,8 +213,8 @@ def test_an_equal_config_in_another_order_plans_the_same(plan):
 
 def test_a_run_key_covers_every_parameter_but_the_threads():
     """Changing any RunParams field (read from dataclasses.fields: a new field is covered as it
-    comes) changes the key; the threads do not, nor, for ASM, the fields its mirror ghosts ignore
-    (RunParams.ignored); a field at its default is not in the key."""
+    comes) changes the key; the threads do not, nor the fields a run ignores (RunParams.ignored:
+    ASM's wall_volume, the seed without a jitter, ...); a field at its default is not in the key."""
     base = RunParams(scheme="lagrangian", extension="U0M", h=0.1, hdx=2, model="wcsph")
     assert io._key_fields(RunParams(scheme="eulerian", extension="ASM", h=0.05, hdx=20)) == \
         {"scheme": "eulerian", "extension": "ASM", "h": 0.05, "hdx": 20.0}
@@ -227,14 +227,19 @@ def test_a_run_key_covers_every_parameter_but_the_threads():
                    value + 0.125 if isinstance(value, float) else f"{value}_x" if isinstance(value, str) else
                    (0.5,) if isinstance(value, tuple) else 7)
         object.__setattr__(other, f.name, changed)  # the key reads the values, valid or not
-        assert (io.run_key(other) == io.run_key(base)) == (f.name in io.NOT_IN_KEY), f.name
+        assert (io.run_key(other) == io.run_key(base)) == (f.name in io.NOT_IN_KEY + tuple(base.ignored)), f.name
     assert io.NOT_IN_KEY == ("threads",)
-    asm = base.replace(extension="ASM")
-    assert asm.ignored == ("wall_offset", "wall_volume") and base.ignored == ()
-    for name in asm.ignored:
-        other = copy.copy(asm)
-        object.__setattr__(other, name, getattr(asm, name) + 0.125)
-        assert io.run_key(other) == io.run_key(asm), name
+    assert set(base.ignored) == {"seed", "u_top", "u_plug"}  # no jitter, the poiseuille scene
+    # each field a run ignores keys the runs that use it, and only those
+    for changes, used, unused in ((dict(jitter=0.1), "seed", "u_top"), (dict(scene="couette"), "u_top", "u_plug"),
+                                  (dict(scene="plug"), "u_plug", "u_top"),
+                                  (dict(extension="ASM"), None, "wall_volume")):
+        run = base.replace(**changes)
+        for name in (used, unused):
+            if name is not None:
+                other = copy.copy(run)
+                object.__setattr__(other, name, getattr(run, name) + 0.125)
+                assert (io.run_key(other) == io.run_key(run)) == (name == unused), (changes, name)
 
 
 def _bad(edit):
