@@ -714,9 +714,12 @@ def run_key(p: RunParams) -> str:
 
 
 def other_parameters(a: RunParams, b: RunParams) -> list[tuple]:
-    """[(field, value in a, value in b)] of the fields (NOT_IN_KEY aside) in which `a` and `b` differ."""
+    """[(field, value in a, value in b)] of the fields in which `a` and `b` differ, NOT_IN_KEY and
+    those both runs ignore aside (as :func:`run_key`: a file of the same run under another ignored
+    value is the same run, and the pipeline neither remakes nor refuses to replace it)."""
+    skip = set(NOT_IN_KEY) | (set(a.ignored) & set(b.ignored))
     return [(f.name, getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(RunParams)
-            if f.name not in NOT_IN_KEY and getattr(a, f.name) != getattr(b, f.name)]
+            if f.name not in skip and getattr(a, f.name) != getattr(b, f.name)]
 
 
 def as_recorded(p: RunParams) -> RunParams:

@@ -926,6 +926,18 @@ def test_a_field_a_run_ignores_changes_none_of_its_numbers_nor_its_key(fields, f
     assert not np.array_equal(sphcore.run(used.replace(**{name: value})).u, sphcore.run(used).u)
 
 
+def test_a_file_of_the_same_run_under_another_ignored_value_is_neither_remade_nor_refused(tmp_path):
+    """At a keyed path (the key leaves u_top out for poiseuille) a file of u_top = 5 is the run of
+    u_top = 1: the pipeline's check finds no other run in it and batch's writer does not refuse to
+    replace it (it would, for ever, had the check sent its job to make it again)."""
+    run = RunParams(**EULERIAN)
+    path = io.write(sphcore.run(run.replace(u_top=5.0)), tmp_path / "a.nc")
+    assert io.other_parameters(io.stored_params(path, io.check(path)), io.as_recorded(run)) == []
+    io.check_replace(path, run)
+    with pytest.raises(ParameterError, match="holds another run .mu"):
+        io.check_replace(path, run.replace(mu=1.0))
+
+
 #: options a run takes and ignores: (id, changes to GOOD, the field, the note's words); each runs,
 #: says so in one note line, records the value asked for and keys its file as the run without it
 IGNORED_CASES = [
