@@ -223,8 +223,9 @@ class RunParams:
             check(self.kernel_dim == dim,
                   lambda: f"kernel_dim: the {self.scheme} scheme is {dim}D and needs kernel_dim = {dim}, "
                   f"got {self.kernel_dim}")
-        check(self.h * self.support <= 1.0,
-              lambda: f"h: the support {self.support:g}h = {self.h * self.support:g} exceeds the channel width")
+        check(self.h * self.support <= 1.0,  # naming the one of the two furthest from its usual value
+              lambda: f"{most_unusual(self, ('h', 'support'))}: the support {self.support:g}h = "
+              f"{self.h * self.support:g} exceeds the channel width")
         check(0.0 <= self.jitter <= 0.5,
               lambda: f"jitter: must lie in [0, 0.5] (a fraction of dx), got {self.jitter:g}")
         check(self.regulariser >= 0.0, lambda: f"regulariser: must be >= 0, got {self.regulariser:g}")

@@ -120,6 +120,9 @@ CLI_CASES = [
      {"--extension": "TAK", "--h": "1/60", "--hdx": "20", "--dt-factor": "1e-6"}, ["--dt-factor", "30 days"]),
     ("L1 of 1e300 (a count of 300 digits)", {**PARTICLES, "--L1": "1e300"}, ["--L1", "GiB", "4e+302 particles"]),
     # options a run would ignore or change silently, and the parameter each refusal blames
+    ("a support of 400 h, wider than the channel (the support blamed, not h)", {"--support": "400"},
+     ["--support", "400h = 40 exceeds the channel width"]),
+    ("a support of 1e300 h", {"--support": "1e300"}, ["--support", "exceeds the channel width"]),
     ("L1 for an eulerian run (no strip)", {"--L1": "0.5"}, ["--L1", "not an option of the eulerian column model"]),
     ("L1 for a continuous run", {"--scheme": "continuous", "--L1": "2"}, ["--L1", "not an option"]),
     ("L1 not a whole number of particle spacings", {**PARTICLES, "--L1": "0.074"},
