@@ -271,6 +271,11 @@ class RunParams:
               lambda: f"wall_layers: {self.wall_layers} ghost layers of {self.extension} mirror beyond the "
               f"{self.n_cells} fluid layers; use at most {self.n_cells}")
         check(all(0 < t <= self.t_max for t in self.snapshot_times), "snapshot_times: each must lie in (0, t_max]")
+        check(not self.snapshot_times or registry.INTEGRATORS[self.integrator].steps_in_time,
+              lambda: f"snapshot_times: the {self.integrator} solve has no time to take snapshots in (its one state "
+              "is the stationary one)")
+        check(not self.snapshot_times or not scheme.first_step_only(ext),
+              lambda: f"snapshot_times: {self.scheme} {self.extension} takes its first step only (eq. 13)")
         object.__setattr__(self, "snapshot_times", tuple(sorted(self.snapshot_times)))
         columns = self.L1 / self.dx  # the strip's particle columns, dx apart (periodic in x1)
         check("L1" not in model.options or columns >= 1 - 1e-9,

@@ -123,6 +123,8 @@ CLI_CASES = [
     ("a support of 400 h, wider than the channel (the support blamed, not h)", {"--support": "400"},
      ["--support", "400h = 40 exceeds the channel width"]),
     ("a support of 1e300 h", {"--support": "1e300"}, ["--support", "exceeds the channel width"]),
+    ("snapshot times of the steady solve (once 'not reached' in the file)",
+     {"--integrator": "steady", "--snapshot-times": "0.1"}, ["--snapshot-times", "steady solve has no time"]),
     ("L1 for an eulerian run (no strip)", {"--L1": "0.5"}, ["--L1", "not an option of the eulerian column model"]),
     ("L1 for a continuous run", {"--scheme": "continuous", "--L1": "2"}, ["--L1", "not an option"]),
     ("L1 not a whole number of particle spacings", {**PARTICLES, "--L1": "0.074"},
