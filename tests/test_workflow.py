@@ -487,7 +487,7 @@ def test_every_howto_snippet_runs_and_selects_what_it_says(built, tmp_path):
 
 
 @pytest.mark.parametrize("case", ["empty", "binary", "a folder", "a repeated row", "NEW a file", "rtol inf",
-                                  "rtol nan", "no such rev"])
+                                  "rtol nan", "no such rev", "a dangling link"])
 def test_diff_results_says_what_it_cannot_compare_in_one_line(tmp_path, case):
     """A table it cannot read, a revision that is not one, a tolerance that hides everything: exit 2
     (1 for a repeated row: a difference), one line naming it, no traceback."""
@@ -509,6 +509,9 @@ def test_diff_results_says_what_it_cannot_compare_in_one_line(tmp_path, case):
         table.write_text(table.read_text() + table.read_text().splitlines()[-1] + "\n")
     elif case == "NEW a file":
         args = [str(old), str(table)]
+    elif case == "a dangling link":  # a table missing from NEW, not OLD without tables
+        table.unlink()
+        table.symlink_to(tmp_path / "nowhere.csv")
     elif case.startswith("rtol"):
         args = ["--rtol", case.split()[1], *args]
     else:
@@ -516,10 +519,12 @@ def test_diff_results_says_what_it_cannot_compare_in_one_line(tmp_path, case):
     proc = subprocess.run([sys.executable, str(tool), *args], capture_output=True, text=True, timeout=120)
     said = (proc.stdout + proc.stderr).strip()
     # bytes pandas can split into rows are a table that differs (1), else one it cannot read (2)
-    assert proc.returncode in ({1} if case == "a repeated row" else {1, 2} if case == "binary" else {2}), said
+    assert proc.returncode in ({1} if case in ("a repeated row", "a dangling link") else {1, 2} if case == "binary"
+                               else {2}), said
+    assert "no table under" not in said, said
     assert "Traceback" not in said, said
     named = {"a repeated row": "repeat a different number of times", "NEW a file": "NEW", "rtol inf": "--rtol", "rtol nan": "--rtol",
-             "no such rev": "nosuchrev"}.get(case, "slip_fits.csv")
+             "no such rev": "nosuchrev", "a dangling link": "tables/slip_fits.csv: missing in"}.get(case, "slip_fits.csv")
     assert named in said, said
 
 

@@ -137,16 +137,15 @@ def _compare_all(args) -> int:
         old = {path.relative_to(args.folders[0]): _read(path) for path in sorted(args.folders[0].glob("*/*.csv"))}
         where = str(args.folders[0])
     problems, compared = [], 0
-    for rel, table in sorted(old.items()):
-        if rel.parts[0] not in ("tables", "reports"):
-            continue
+    tables = {rel: table for rel, table in old.items() if rel.parts[0] in ("tables", "reports")}
+    for rel, table in sorted(tables.items()):
         other = new / rel
         if not other.exists():
             problems.append(f"{rel}: missing in {new}")
             continue
         problems += compare(table, _read(other), str(rel), args.rtol)
         compared += 1
-    if not compared:
+    if not tables:
         problems.append(f"no table under {where}/{{tables,reports}}: nothing compared")
     for line in problems:
         print(line)
