@@ -84,9 +84,13 @@ class Results:
 
     def __init__(self, root=ROOT):
         self.root = pathlib.Path(root)
+        from .pipeline import NAME, NAME_RULE
+
         experiment = self.config().get("experiment")
         if not isinstance(experiment, str) or not experiment:
             raise QuoteError(f"{self.root / 'config.yaml'} names no experiment (experiment: NAME)")
+        if not NAME.match(experiment):  # results/../x would read outside results/
+            raise QuoteError(f"{self.root / 'config.yaml'}: experiment {experiment!r} may hold only {NAME_RULE}")
         self.folder = pathlib.Path("results") / experiment
         self._tables: dict[str, pd.DataFrame] = {}
 
@@ -118,8 +122,14 @@ class Results:
 
         path = self.root / "config.yaml"
         if not path.is_file():
-            raise QuoteError(f"{path} does not exist: --root must be a checkout of the project")
-        config = yaml.safe_load(read(path))
+            raise QuoteError(f"{path} {'is not a file' if path.exists() else 'does not exist'}: --root must be a "
+                             "checkout of the project")
+        try:
+            config = yaml.safe_load(read(path))
+        except yaml.YAMLError as exc:
+            where = getattr(exc, "problem_mark", None)
+            raise QuoteError(f"{path}: not YAML ({getattr(exc, 'problem', None) or type(exc).__name__}"
+                             f"{f', line {where.line + 1}' if where else ''})") from None
         if not isinstance(config, dict):
             raise QuoteError(f"{path} is not a mapping of the pipeline's config")
         return config

@@ -94,12 +94,17 @@ def test_a_blank_or_an_inf_in_a_result_writes_no_prose(tmp_path, bad):
         quotes.num(float(bad or "nan"))
 
 
-@pytest.mark.parametrize("case", ["no checkout", "no experiment", "config not a mapping", "a page not UTF-8"])
+@pytest.mark.parametrize("case", ["no checkout", "no experiment", "config not a mapping", "a page not UTF-8",
+                                  "config not YAML", "config a folder", "an experiment that climbs out"])
 def test_a_bad_root_is_one_line_and_exit_2(tmp_path, case, capsys):
     root = tmp_path / "repo"
-    if case != "no checkout":
+    if case == "config a folder":
+        (root / "config.yaml").mkdir(parents=True)
+    elif case != "no checkout":
         (root / "docs").mkdir(parents=True)
-        (root / "config.yaml").write_text({"no experiment": "physics: {}\n", "config not a mapping": "- 1\n"}.get(
+        (root / "config.yaml").write_text({"no experiment": "physics: {}\n", "config not a mapping": "- 1\n",
+                                           "config not YAML": "experiment: [paper\n",
+                                           "an experiment that climbs out": "experiment: ../x\n"}.get(
             case, "experiment: paper\n"))
     if case == "a page not UTF-8":
         (root / "docs" / "bad.md").write_bytes(b"x \xff\xfe y")
