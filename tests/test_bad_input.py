@@ -1116,6 +1116,7 @@ CAMPAIGN = {
     "experiments written through a link (LINK_CASES)": lambda: len(LINK_CASES),
     "the pipeline: a read-only runs/ or results/": lambda: 2,
     "walls just out of reach (the rule's edge)": lambda: 1,
+    "options a run ignores, said in one note (IGNORED_CASES)": lambda: len(IGNORED_CASES),
 }
 
 
@@ -1124,9 +1125,11 @@ def test_campaign_size():
     checksums, the model checks and the step budget of every bound; 137 with them; 152 with the
     pipeline configs; 174 with the renames, attribute edits and CF decoding attributes of a run
     file; 192 with the manifests, the links and the reserved experiment names; 197 with the tol
-    and wall-volume bounds)."""
+    and wall-volume bounds; 226 with the options ignored or silently changed, the walls out of the
+    kernel's reach, the paths too long for the file system, a read-only experiment folder, nested
+    batch outputs and an empty path for open_runs)."""
     counts = {name: count() for name, count in CAMPAIGN.items()}
-    assert sum(counts.values()) >= 197, counts
+    assert sum(counts.values()) >= 226, counts
 
 
 def test_a_velocity_scale_just_below_the_limit_runs_linearly(tmp_path):
