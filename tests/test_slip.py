@@ -54,7 +54,8 @@ def test_every_particle_scheme_reads_u_star_as_the_wall_velocity(scheme, model, 
     """At t = 0 (u = u*) the recorded wall velocities are U_B to 1e-12 at any dx, and at stop
     slip_naive - slip is the bias 0.75 A dx^2 of the naive estimator (0 for Couette)."""
     h = 1 / 4 if hdx > 10 else 1 / 10
-    extra = {"model": model, "L1": 0.05} if model else {}
+    n = round(hdx / h)  # 1/dx: the strip holds whole columns, about 0.05 long
+    extra = {"model": model, "L1": max(1, round(0.05 * n)) / n} if model else {}
     p = RunParams(scheme=scheme, extension="U0M", h=h, hdx=hdx, scene=scene, gradp=-3.0, mu=1.7, rho=1.3,
                   u_top=0.7, t_max=1e-4, **extra)
     r = sphcore.run(p)
