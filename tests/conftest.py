@@ -1,11 +1,7 @@
 """Shared test helpers: hand-made RunResults, so io and cli are tested without the runner; the
 session's end prints what tests recorded as `summary` (record_property), also under pytest-xdist;
-the longest files are collected first, so that `make test`'s two workers start on them; `read_only`
-makes a folder read-only for root too."""
+the longest files are collected first, so that `make test`'s two workers start on them."""
 from __future__ import annotations
-
-import os
-import subprocess
 
 import numpy as np
 import pytest
@@ -43,38 +39,6 @@ def make_result():
 
 #: the files that take most of the suite's time (the pipeline end to end, Slurm), longest first
 FIRST = ("test_workflow.py", "test_slurm.py")
-
-
-@pytest.fixture
-def read_only(tmp_path):
-    """make(folder): that folder becomes read-only for everyone, root included (a read-only tmpfs
-    as root, chmod 0555 otherwise), keeping what was copied into it beforehand."""
-    mounted = []
-
-    def make(folder, fill=None):
-        folder.mkdir(parents=True, exist_ok=True)
-        if os.geteuid() == 0:
-            if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", str(folder)],
-                              capture_output=True).returncode != 0:
-                pytest.skip("root, but cannot mount a tmpfs")
-            mounted.append(folder)
-            if fill:
-                fill(folder)
-            subprocess.run(["mount", "-o", "remount,ro", str(folder)], check=True)
-        else:
-            if fill:
-                fill(folder)
-            for path in [folder, *folder.rglob("*")]:
-                if path.is_dir():
-                    path.chmod(0o555)
-        return folder
-
-    yield make
-    for folder in reversed(mounted):
-        subprocess.run(["umount", "-l", str(folder)], capture_output=True)
-    for path in tmp_path.rglob("*"):
-        if path.is_dir() and not path.is_symlink():
-            path.chmod(0o755)
 
 
 def pytest_collection_modifyitems(items):

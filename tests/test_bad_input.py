@@ -742,18 +742,6 @@ def test_the_pipeline_refuses_to_write_an_experiment_through_a_link(make, words,
         assert word in message, (word, message)
 
 
-@pytest.mark.parametrize("where", ["results/ci/runs", "results"])
-def test_the_pipeline_refuses_a_read_only_experiment_folder_before_any_job(where, tmp_path, read_only):
-    """A read-only runs/ (or results/, before the experiment's first run) is refused when the
-    workflow is read (pipeline.check_folder), in one line naming it: Snakemake crashed with an
-    OSError in its first job's preparation."""
-    read_only(tmp_path / where)
-    with pytest.raises(pipeline.ConfigError) as info:
-        pipeline.check_folder(pipeline.load(_ci_config()), tmp_path)
-    message = str(info.value)
-    assert message.startswith(f"config error: experiment: {tmp_path / where} is not writable") and "\n" not in message
-
-
 def test_a_fraction_in_a_case_name_is_labelled_as_the_number_it_is():
     """{tol} written "1/1000", as the docs allow for any number, names the case as 0.001 does
     ('t1-1000'), and the run's tol is 0.001."""
@@ -1114,7 +1102,6 @@ CAMPAIGN = {
     "the pipeline: a manifest cut short": lambda: 1,
     "open_runs: a listed run without its file": lambda: 1,
     "experiments written through a link (LINK_CASES)": lambda: len(LINK_CASES),
-    "the pipeline: a read-only runs/ or results/": lambda: 2,
     "walls just out of reach (the rule's edge)": lambda: 1,
     "options a run ignores, said in one note (IGNORED_CASES)": lambda: len(IGNORED_CASES),
 }
@@ -1125,11 +1112,11 @@ def test_campaign_size():
     checksums, the model checks and the step budget of every bound; 137 with them; 152 with the
     pipeline configs; 174 with the renames, attribute edits and CF decoding attributes of a run
     file; 192 with the manifests, the links and the reserved experiment names; 197 with the tol
-    and wall-volume bounds; 226 with the options ignored or silently changed, the walls out of the
-    kernel's reach, the paths too long for the file system, a read-only experiment folder, nested
-    batch outputs and an empty path for open_runs)."""
+    and wall-volume bounds; 224 with the options ignored or silently changed, the walls out of the
+    kernel's reach, the paths too long for the file system, nested batch outputs and an empty path
+    for open_runs; tests/test_faults.py holds the read-only experiment folders)."""
     counts = {name: count() for name, count in CAMPAIGN.items()}
-    assert sum(counts.values()) >= 226, counts
+    assert sum(counts.values()) >= 224, counts
 
 
 def test_a_velocity_scale_just_below_the_limit_runs_linearly(tmp_path):

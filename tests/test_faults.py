@@ -290,6 +290,38 @@ def tiny_run(out, env, cwd=ROOT):
     return warnings
 
 
+@pytest.fixture
+def read_only(tmp_path):
+    """make(folder): that folder becomes read-only for everyone, root included (a read-only tmpfs
+    as root, chmod 0555 otherwise), keeping what was copied into it beforehand."""
+    mounted = []
+
+    def make(folder, fill=None):
+        folder.mkdir(parents=True, exist_ok=True)
+        if os.geteuid() == 0:
+            if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", str(folder)],
+                              capture_output=True).returncode != 0:
+                pytest.skip("root, but cannot mount a tmpfs")
+            mounted.append(folder)
+            if fill:
+                fill(folder)
+            subprocess.run(["mount", "-o", "remount,ro", str(folder)], check=True)
+        else:
+            if fill:
+                fill(folder)
+            for path in [folder, *folder.rglob("*")]:
+                if path.is_dir():
+                    path.chmod(0o555)
+        return folder
+
+    yield make
+    for folder in reversed(mounted):
+        subprocess.run(["umount", "-l", str(folder)], capture_output=True)
+    for path in tmp_path.rglob("*"):
+        if path.is_dir() and not path.is_symlink():
+            path.chmod(0o755)
+
+
 @pytest.mark.slow  # a cold numba compile in a subprocess
 def test_a_truncated_cache_file_costs_a_recompile_and_one_warning(tmp_path):
     env = clean_env(XDG_CACHE_HOME=tmp_path / "cache")
@@ -541,3 +573,23 @@ def test_reading_the_workflow_changes_no_damaged_file(tmp_path, make_result):
     found = pipeline.check_runs(plan, tmp_path, stream, paths=[run])
     assert found[run].startswith("damaged (") and stream.getvalue().count("\n") == 1
     assert {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in tmp_path.rglob("*") if p.is_file()} == before
+
+
+@pytest.mark.parametrize("where", ["results/ci/runs", "results"])
+def test_the_pipeline_refuses_a_read_only_experiment_folder_before_any_job(where, tmp_path, read_only):
+    """A read-only runs/ (or results/, before the experiment's first run) is refused when the
+    workflow is read (pipeline.check_folder), in one line naming it: Snakemake crashed with an
+    OSError in its first job's preparation. One of the hostile inputs of tests/test_bad_input.py,
+    here beside the read_only fixture."""
+    import pathlib
+
+    import yaml
+
+    from sphcore import pipeline
+
+    read_only(tmp_path / where)
+    plan = pipeline.load(yaml.safe_load((pathlib.Path(__file__).parent / "config.ci.yaml").read_text()))
+    with pytest.raises(pipeline.ConfigError) as info:
+        pipeline.check_folder(plan, tmp_path)
+    message = str(info.value)
+    assert message.startswith(f"config error: experiment: {tmp_path / where} is not writable") and "\n" not in message
