@@ -438,7 +438,7 @@ def check_output_path(path) -> None:
         folder, missing = path.absolute().parent, []
         while not os.path.exists(folder):  # nearest existing ancestor (False for a name too long too)
             folder, missing = folder.parent, [folder.name, *missing]
-        name_max = _name_max(folder)
+        name_max = longest_name(folder)
         for name in (*missing, path.name):
             if len(os.fsencode(name)) > name_max:
                 fail(f"the name '{name[:12]}...{name[-8:]}' is {len(os.fsencode(name))} bytes long, more than the "
@@ -465,7 +465,7 @@ def check_output_path(path) -> None:
         fail(exc.strerror or str(exc))
 
 
-def _name_max(folder) -> int:
+def longest_name(folder) -> int:
     """The longest file name (bytes) the file system of `folder` takes."""
     try:
         return os.pathconf(folder, "PC_NAME_MAX")
@@ -494,7 +494,7 @@ def _remove_stale(path: pathlib.Path) -> None:
     """Remove the temporary files a write of `path` left behind on this host when its process was
     killed (SIGKILL, a node lost: no handler ran): those whose writer (HOST-PID, :func:`temporary_prefix`)
     is this host's and no longer runs. Another host's are left alone (its processes cannot be asked)."""
-    prefix = temporary_prefix(path.name, _name_max(path.parent))
+    prefix = temporary_prefix(path.name, longest_name(path.parent))
     stem, host = prefix.rsplit(".", 2)[0] + ".", _writer().split("-")[0]
     for tmp in path.parent.glob(f"{glob.escape(stem)}{host}-*.tmp"):
         pid = tmp.name[len(stem) + len(host) + 1:].split(".")[0]
@@ -592,7 +592,7 @@ def write(result, path, command: str | None = None, same_run: bool = False) -> p
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         _remove_stale(path)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=temporary_prefix(path.name, _name_max(path.parent)),
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=temporary_prefix(path.name, longest_name(path.parent)),
                                    suffix=".tmp")
     except OSError as exc:
         _remove_empty(made)
@@ -684,12 +684,14 @@ def label(x: float) -> str:
 
 def _key_fields(p: RunParams) -> dict:
     """The fields of `p` that differ from the defaults of its scheme (as `cli.argv` writes them),
-    NOT_IN_KEY aside, as JSON values; scheme, extension, h and hdx always."""
-    defaults = _defaults(p.scheme, p.extension, p.h, p.hdx)
+    NOT_IN_KEY and the fields the run ignores (`RunParams.ignored`) aside, as JSON values; scheme,
+    extension, h and hdx always."""
+    defaults, ignored = _defaults(p.scheme, p.extension, p.h, p.hdx), p.ignored
     out = {}
     for f in dataclasses.fields(RunParams):
         value = getattr(p, f.name)
-        if f.name in NOT_IN_KEY or (value == getattr(defaults, f.name) and f.default is not dataclasses.MISSING):
+        if f.name in NOT_IN_KEY or f.name in ignored or (value == getattr(defaults, f.name)
+                                                         and f.default is not dataclasses.MISSING):
             continue
         out[f.name] = list(value) if isinstance(value, tuple) else value
     return out
@@ -704,16 +706,20 @@ def _defaults(scheme: str, extension: str, h: float, hdx: float) -> RunParams:
 
 def run_key(p: RunParams) -> str:
     """Ten hex digits of SHA-256 over every RunParams field of `p` that is not at its default (a
-    field added later at its default leaves every key as it was), NOT_IN_KEY aside: two runs
-    that differ in any parameter have different keys. Floats enter exactly (their repr)."""
+    field added later at its default leaves every key as it was), NOT_IN_KEY and the fields the run
+    ignores aside (ASM's ghosts take no wall_volume): two runs that differ in any parameter that
+    changes their numbers have different keys. Floats enter exactly (their repr)."""
     text = json.dumps(_key_fields(p), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:10]
 
 
 def other_parameters(a: RunParams, b: RunParams) -> list[tuple]:
-    """[(field, value in a, value in b)] of the fields (NOT_IN_KEY aside) in which `a` and `b` differ."""
+    """[(field, value in a, value in b)] of the fields in which `a` and `b` differ, NOT_IN_KEY and
+    those both runs ignore aside (as :func:`run_key`: a file of the same run under another ignored
+    value is the same run, and the pipeline neither remakes nor refuses to replace it)."""
+    skip = set(NOT_IN_KEY) | (set(a.ignored) & set(b.ignored))
     return [(f.name, getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(RunParams)
-            if f.name not in NOT_IN_KEY and getattr(a, f.name) != getattr(b, f.name)]
+            if f.name not in skip and getattr(a, f.name) != getattr(b, f.name)]
 
 
 def as_recorded(p: RunParams) -> RunParams:
@@ -973,7 +979,7 @@ def _stack(scans, paths, origins):
 
 def scalars(paths, origins=None):
     """The runs `paths` as one xarray Dataset along ``run``: every scalar variable (NaN where a
-    run has none, e.g. slip_naive of the continuous scheme) and, as coordinates that together
+    run has none, e.g. v_rms_rel of any model but wcsph) and, as coordinates that together
     index ``run`` (``ds.sel`` takes any combination of them), ORIGIN (`origins`, {path: (experiment,
     study, case)}; "" where not given), every RunParams field (``hdx`` as requested) and OUTCOME
     (``hdx_used``, ``stop_reason``, the file ``path`` ...). A path given twice is one run. No
@@ -1095,6 +1101,9 @@ def open_runs(folder):
     a selection, or :func:`read` of one ``path``. Raises RunFileError naming a missing folder, one
     without run files, a bad file, a bad manifest (:func:`read_manifest`) or a file that holds
     another run than the manifest's row of its path (its key: a file copied onto another's path)."""
+    if isinstance(folder, (str, bytes)) and not folder.strip():  # Path('') is the working directory, .venv and all
+        raise RunFileError(f"open_runs: the folder is an empty path {folder!r} (give the runs' folder; '.' for the "
+                           "working directory)")
     folder = pathlib.Path(folder)
     if not folder.is_dir():
         raise RunFileError(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")

@@ -28,6 +28,7 @@ from conftest import fake_result  # tests/ is on sys.path (pytest imports confte
 GOOD = {"--scheme": "eulerian", "--extension": "ASM", "--h": "1/10", "--hdx": "2"}
 PARTICLES = {"--scheme": "lagrangian", "--model": "particles"}
 WCSPH = {"--scheme": "lagrangian", "--model": "wcsph"}
+ROWS = {"--scheme": "lagrangian", "--model": "rows"}
 
 # (id, changes to GOOD (None deletes), words the one-line message must contain)
 CLI_CASES = [
@@ -118,6 +119,30 @@ CLI_CASES = [
     ("dt_factor of 1e-6 on a fine grid (past the time budget, found with the operator bound)",
      {"--extension": "TAK", "--h": "1/60", "--hdx": "20", "--dt-factor": "1e-6"}, ["--dt-factor", "30 days"]),
     ("L1 of 1e300 (a count of 300 digits)", {**PARTICLES, "--L1": "1e300"}, ["--L1", "GiB", "4e+302 particles"]),
+    # options a run would ignore or change silently, and the parameter each refusal blames
+    ("a support of 400 h, wider than the channel (the support blamed, not h)", {"--support": "400"},
+     ["--support", "400h = 40 exceeds the channel width"]),
+    ("a support of 1e300 h", {"--support": "1e300"}, ["--support", "exceeds the channel width"]),
+    ("snapshot times of the steady solve (once 'not reached' in the file)",
+     {"--integrator": "steady", "--snapshot-times": "0.1"}, ["--snapshot-times", "steady solve has no time"]),
+    ("L1 for an eulerian run (no strip)", {"--L1": "0.5"}, ["--L1", "not an option of the eulerian column model"]),
+    ("L1 for a continuous run", {"--scheme": "continuous", "--L1": "2"}, ["--L1", "not an option"]),
+    ("L1 not a whole number of particle spacings", {**PARTICLES, "--L1": "0.074"},
+     ["--L1", "0.074 is 1.48 of them", "0.05 or 0.1"]),
+    ("L1 not a whole number of spacings, rows", {**ROWS, "--L1": "0.26"}, ["--L1", "5.2 of them"]),
+    ("wall volume 1e300, steady (the rule of every integrator)", {"--extension": "U0M", "--wall-volume": "1e300",
+                                                                 "--integrator": "steady"}, ["--wall-volume", "1e+300"]),
+    ("wall volume 1e300, rows' steady solve", {**ROWS, "--extension": "U0M", "--wall-volume": "1e300",
+                                              "--integrator": "steady"}, ["--wall-volume", "1e+300"]),
+    ("walls beyond the support: wall offset 4", {"--extension": "U0M", "--hdx": "1", "--wall-offset": "4",
+                                                 "--wall-layers": "1"}, ["--wall-offset", "5 h", "beyond the support"]),
+    ("walls beyond the support: wall offset 2, rows", {**ROWS, "--extension": "TAK", "--hdx": "1", "--wall-offset": "2"},
+     ["--wall-offset", "3 h"]),
+    ("walls at the support's rim: support 1.0000001", {"--extension": "U0M", "--hdx": "1", "--support": "1.0000001"},
+     ["--support", "1 h", "0.000894 dx, less than one spacing"]),
+    ("walls at the support's rim: support 1.0000001, ASM particles", {**PARTICLES, "--hdx": "1",
+                                                                     "--support": "1.0000001"},
+     ["--support", "ASM wall row"]),
 ]
 
 
@@ -247,6 +272,10 @@ BATCH_CASES = [
     ("an unclosed quote", [f"{QUICK} --out '{{tmp}}/a.nc"], ["run 1 of 1", "No closing quotation"], []),
     ("two runs onto one file", [f"{QUICK} --out {{tmp}}/a.nc", f"{QUICK} --tol 0.05 --out {{tmp}}/./a.nc"],
      ["run 2 of 2", "--out", "also the output of run 1"], []),
+    ("a run's file inside another's", [f"{QUICK} --out {{tmp}}/a.nc", f"{QUICK} --tol 0.05 --out {{tmp}}/a.nc/b.nc"],
+     ["run 2 of 2", "--out", "lies inside the output of run 1"], []),
+    ("a run's file the folder of another's", [f"{QUICK} --out {{tmp}}/x/b.nc", f"{QUICK} --tol 0.05 --out {{tmp}}/x"],
+     ["run 2 of 2", "--out", "is a folder of the output of run 1"], []),
     ("a bad value in the second run", [f"{QUICK} --out {{tmp}}/a.nc", f"{QUICK} --h 1/0 --out {{tmp}}/b.nc"],
      ["run 2 of 2", "--h", "1/0"], []),
     ("a run refused once its problem is built", [f"{QUICK} --out {{tmp}}/a.nc",
@@ -571,11 +600,14 @@ FOLDER_CASES = [
     ("an empty folder", lambda tmp: tmp, ["no run files"]),
     ("a missing folder", lambda tmp: tmp / "missing_dir", ["missing_dir", "no such folder"]),
     ("a file", lambda tmp: io.write(fake_result(), tmp / "one.nc"), ["one.nc", "not a folder"]),
+    ("an empty path (the working directory, .venv and all)", lambda tmp: "", ["empty path ''", "'.' for"]),
+    ("a blank path", lambda tmp: "  ", ["empty path '  '"]),
 ]
 
 
 @pytest.mark.parametrize("make, words", [c[1:] for c in FOLDER_CASES], ids=[c[0] for c in FOLDER_CASES])
-def test_open_runs_says_what_the_folder_is(make, words, tmp_path):
+def test_open_runs_says_what_the_folder_is(make, words, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # an empty path would read the working directory
     with pytest.raises(io.RunFileError) as info:
         sphcore.open_runs(make(tmp_path))
     for word in words:
@@ -710,6 +742,41 @@ def test_the_pipeline_refuses_to_write_an_experiment_through_a_link(make, words,
         assert word in message, (word, message)
 
 
+def test_a_fraction_in_a_case_name_is_labelled_as_the_number_it_is():
+    """{tol} written "1/1000", as the docs allow for any number, names the case as 0.001 does
+    ('t1-1000'), and the run's tol is 0.001."""
+    names = {}
+    for tol in ("1/1000", 0.001):
+        config = _ci_config()
+        _case("t{tol}_{extension}", tol=tol)(config)
+        plan = pipeline.load(config)
+        names[tol] = [(path, p.tol) for path, p in plan.runs.items() if "/startup/t" in path]
+    assert names["1/1000"] == names[0.001] and len(names[0.001]) == 1
+    assert "/startup/t1-1000_ASM_" in names[0.001][0][0] and names[0.001][0][1] == 0.001
+
+
+#: numbers the config may write as fractions, as config.yaml says of every number: (where, set it)
+FRACTIONS = [
+    ("physics.tol", lambda c, v: c["physics"].__setitem__("tol", v), "1/1000", 0.001),
+    ("physics.mu", lambda c, v: c["physics"].__setitem__("mu", v), "11/10", 1.1),
+    ("physics.gradp", lambda c, v: c["physics"].__setitem__("gradp", v), "-4/1", -4.0),
+    ("physics.support", lambda c, v: c["physics"].__setitem__("support", v), "7/2", 3.5),
+    ("a case's t_max_modes", lambda c, v: c["reports"]["lagrangian_claims"]["cases"][
+        "rowsw_{extension}_h{h}"].__setitem__("t_max_modes", v), "13/2", 6.5),
+]
+
+
+@pytest.mark.parametrize("edit, fraction, decimal", [c[1:] for c in FRACTIONS], ids=[c[0] for c in FRACTIONS])
+def test_a_number_written_as_a_fraction_plans_what_its_decimal_plans(edit, fraction, decimal):
+    """The schema took only numbers for the physics and t_max_modes: '1/1000' was refused."""
+    plans = []
+    for value in (fraction, decimal):
+        config = _ci_config()
+        edit(config, value)
+        plans.append(pipeline.load(config))
+    assert plans[0].same_as(plans[1]) and plans[0].manifest_text() == plans[1].manifest_text()
+
+
 def test_a_results_folder_on_another_disk_is_written(tmp_path):
     """A link above the experiments (results -> a scratch disk) is how one puts them elsewhere: taken."""
     (tmp_path / "scratch" / "results").mkdir(parents=True)
@@ -814,6 +881,85 @@ def test_api_support_wider_than_the_channel():
         sphcore.run(RunParams(scheme="eulerian", extension="ASM", h=0.4, hdx=20))
 
 
+def test_the_walls_reach_rule_takes_the_first_support_that_crosses_a_wall_row_over_one_spacing():
+    """At h/dx = 1 the nearest wall row lies 1 h from the first fluid row: the support reaches it over
+    one spacing from R = sqrt(5/4) = 1.118 h on (params.wall_reach). Just below, refused; just above,
+    the run converges with the walls acting (a slip of a fraction of the 17-20 m/s of a fluid the
+    walls do not hold)."""
+    base = dict(scheme="eulerian", extension="U0M", h=0.1, hdx=1)
+    with pytest.raises(ParameterError, match=r"^support: 1\.11 leaves the walls out of the kernel's reach"):
+        RunParams(**base, support=1.11)
+    result = sphcore.run(RunParams(**base, support=1.12))
+    assert result.stop_reason == "converged" and abs(result.slip) < 1.0, (result.stop_reason, result.slip)
+
+
+EULERIAN = dict(scheme="eulerian", extension="ASM", h=0.1, hdx=2)
+SHORT_PARTICLES = dict(scheme="lagrangian", model="particles", extension="U0M", h=0.1, hdx=2, L1=0.2, t_max=0.01)
+#: (id, a run, a field it ignores and a value, the run's change under which the field acts)
+IGNORED_FIELDS = [
+    ("ASM: wall_volume", EULERIAN, ("wall_volume", 2.0), dict(extension="U0M")),
+    ("ASM: wall_offset", EULERIAN, ("wall_offset", 0.5), dict(extension="U0M")),
+    ("no jitter: seed", SHORT_PARTICLES, ("seed", 3), dict(jitter=0.1)),
+    ("poiseuille: u_top", EULERIAN, ("u_top", 5.0), dict(scene="couette")),
+    ("couette: u_plug", {**EULERIAN, "scene": "couette"}, ("u_plug", 2.0), dict(scene="plug")),
+]
+
+
+@pytest.mark.parametrize("fields, field, acts", [c[1:] for c in IGNORED_FIELDS], ids=[c[0] for c in IGNORED_FIELDS])
+def test_a_field_a_run_ignores_changes_none_of_its_numbers_nor_its_key(fields, field, acts):
+    """RunParams.ignored: the field leaves every number of the run as it was, so its key leaves it out
+    (one file for one run); where the field acts, it changes the numbers and the key."""
+    name, value = field
+    run = RunParams(**fields)
+    assert name in run.ignored
+    assert io.run_key(run.replace(**{name: value})) == io.run_key(run)
+    np.testing.assert_array_equal(sphcore.run(run.replace(**{name: value})).u, sphcore.run(run).u)
+    used = run.replace(**acts)
+    assert name not in used.ignored and io.run_key(used.replace(**{name: value})) != io.run_key(used)
+    assert not np.array_equal(sphcore.run(used.replace(**{name: value})).u, sphcore.run(used).u)
+
+
+def test_a_file_of_the_same_run_under_another_ignored_value_is_neither_remade_nor_refused(tmp_path):
+    """At a keyed path (the key leaves u_top out for poiseuille) a file of u_top = 5 is the run of
+    u_top = 1: the pipeline's check finds no other run in it and batch's writer does not refuse to
+    replace it (it would, for ever, had the check sent its job to make it again)."""
+    run = RunParams(**EULERIAN)
+    path = io.write(sphcore.run(run.replace(u_top=5.0)), tmp_path / "a.nc")
+    assert io.other_parameters(io.stored_params(path, io.check(path)), io.as_recorded(run)) == []
+    io.check_replace(path, run)
+    with pytest.raises(ParameterError, match="holds another run .mu"):
+        io.check_replace(path, run.replace(mu=1.0))
+
+
+#: options a run takes and ignores: (id, changes to GOOD, the field, the note's words); each runs,
+#: says so in one note line, records the value asked for and keys its file as the run without it
+IGNORED_CASES = [
+    ("wall volume for ASM", {"--wall-volume": "2"}, "wall_volume",
+     "--wall-volume 2 changes nothing: ASM's ghosts are the fluid's mirror images, at its depths with its volume"),
+    ("wall offset for ASM, rows", {**ROWS, "--wall-offset": "0.25"}, "wall_offset",
+     "--wall-offset 0.25 changes nothing: ASM's"),
+    ("a seed without a jitter", {**PARTICLES, "--seed": "3", "--t-max": "0.01"}, "seed",
+     "--seed 3 changes nothing: the seed draws the jitter, and the run has none (jitter 0)"),
+    ("u_top for poiseuille", {"--u-top": "5"}, "u_top",
+     "--u-top 5 changes nothing: only the couette scene moves the top wall"),
+    ("u_plug for couette", {"--scene": "couette", "--u-plug": "2"}, "u_plug",
+     "--u-plug 2 changes nothing: only the plug scene"),
+]
+
+
+@pytest.mark.parametrize("changes, name, note", [c[1:] for c in IGNORED_CASES], ids=[c[0] for c in IGNORED_CASES])
+def test_an_option_the_run_ignores_is_said_in_one_note_and_left_out_of_the_key(changes, name, note, tmp_path, capsys,
+                                                                               monkeypatch):
+    monkeypatch.setattr(cli, "_SAID", set())  # a note is said once a process
+    assert cli.main(argv_of(changes, tmp_path / "a.nc")) == 0
+    notes = [line for line in capsys.readouterr().err.splitlines() if "note:" in line]
+    assert len(notes) == 1 and notes[0].startswith(f"sphcore run: note: {note}"), notes
+    assert notes[0].endswith("(the run's key leaves it out)")
+    p = io.run_params(io.read(tmp_path / "a.nc").attrs)
+    default = {f.name: f.default for f in dataclasses.fields(RunParams)}[name]
+    assert getattr(p, name) != default and io.run_key(p) == io.run_key(p.replace(**{name: default}))
+
+
 # -- size and time: params.estimate ---------------------------------------------------------
 
 def test_a_long_run_says_what_it_will_cost_before_it_starts(capsys, tmp_path):
@@ -868,9 +1014,9 @@ def _ci_config() -> dict:
     return yaml.safe_load((pathlib.Path(__file__).parent / "config.ci.yaml").read_text())
 
 
-def _case(name):
+def _case(name, **spec):
     return lambda c: c["reports"]["startup"]["cases"].__setitem__(
-        name, {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6})
+        name, {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6, **spec})
 
 
 #: bad configs: (id, edit of the tiny config, the key its one line names, words the line holds)
@@ -901,6 +1047,17 @@ CONFIG_CASES = [
      ["'Reports' is reserved"]),
     ("the paper's experiment in capitals", lambda c: c.__setitem__("experiment", "Paper"), "experiment",
      ["'Paper' differs from 'paper'", "only in case"]),
+    # every path the config makes fits the file system (255 bytes a name), found before any job
+    ("an experiment name of 300 characters", lambda c: c.__setitem__("experiment", "e" * 300), "experiment",
+     ["300 bytes long", "more than the 255"]),
+    ("a case name of 250 characters", _case("c" * 250 + "_{extension}"), f"reports.startup.{'c' * 250}_{{extension}}",
+     ["_ASM_", "bytes long", "more than the 255"]),
+    ("a {tol} of 1e-300 in a case name (a label of 300 digits)",
+     _case("t{tol}_{extension}", tol=1e-300), "reports.startup.t{tol}_{extension}", ["322 bytes long"]),
+    ("a heavy case whose job's log name is too long, its run file's not",
+     lambda c: c["reports"]["tak_question"]["cases"].__setitem__("p" * 236 + "_{extension}", {
+         "scheme": "lagrangian", "model": "particles", "extension": "TAK", "h": "1/10", "hdx": 2, "L1": 13,
+         "tol": 1e-3}), f"reports.tak_question.{'p' * 236}_{{extension}}", ["tak_question_ppp", ".log'", "257 bytes"]),
     ("a figure sphcore does not draw", lambda c: c["figures"].__setitem__(
         "fig99", {"scheme": "eulerian", "extension": "ASM", "h": "1/10", "hdx": 6}), "figures.fig99",
      ["unknown key", "fig17"]),
@@ -945,6 +1102,8 @@ CAMPAIGN = {
     "the pipeline: a manifest cut short": lambda: 1,
     "open_runs: a listed run without its file": lambda: 1,
     "experiments written through a link (LINK_CASES)": lambda: len(LINK_CASES),
+    "walls just out of reach (the rule's edge)": lambda: 1,
+    "options a run ignores, said in one note (IGNORED_CASES)": lambda: len(IGNORED_CASES),
 }
 
 
@@ -953,9 +1112,11 @@ def test_campaign_size():
     checksums, the model checks and the step budget of every bound; 137 with them; 152 with the
     pipeline configs; 174 with the renames, attribute edits and CF decoding attributes of a run
     file; 192 with the manifests, the links and the reserved experiment names; 197 with the tol
-    and wall-volume bounds)."""
+    and wall-volume bounds; 224 with the options ignored or silently changed, the walls out of the
+    kernel's reach, the paths too long for the file system, nested batch outputs and an empty path
+    for open_runs; tests/test_faults.py holds the read-only experiment folders)."""
     counts = {name: count() for name, count in CAMPAIGN.items()}
-    assert sum(counts.values()) >= 197, counts
+    assert sum(counts.values()) >= 224, counts
 
 
 def test_a_velocity_scale_just_below_the_limit_runs_linearly(tmp_path):

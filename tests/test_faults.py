@@ -573,3 +573,23 @@ def test_reading_the_workflow_changes_no_damaged_file(tmp_path, make_result):
     found = pipeline.check_runs(plan, tmp_path, stream, paths=[run])
     assert found[run].startswith("damaged (") and stream.getvalue().count("\n") == 1
     assert {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in tmp_path.rglob("*") if p.is_file()} == before
+
+
+@pytest.mark.parametrize("where", ["results/ci/runs", "results"])
+def test_the_pipeline_refuses_a_read_only_experiment_folder_before_any_job(where, tmp_path, read_only):
+    """A read-only runs/ (or results/, before the experiment's first run) is refused when the
+    workflow is read (pipeline.check_folder), in one line naming it: Snakemake crashed with an
+    OSError in its first job's preparation. One of the hostile inputs of tests/test_bad_input.py,
+    here beside the read_only fixture."""
+    import pathlib
+
+    import yaml
+
+    from sphcore import pipeline
+
+    read_only(tmp_path / where)
+    plan = pipeline.load(yaml.safe_load((pathlib.Path(__file__).parent / "config.ci.yaml").read_text()))
+    with pytest.raises(pipeline.ConfigError) as info:
+        pipeline.check_folder(plan, tmp_path)
+    message = str(info.value)
+    assert message.startswith(f"config error: experiment: {tmp_path / where} is not writable") and "\n" not in message
