@@ -2,7 +2,9 @@
 
 The package's facade (docs/design.md#layers): it points numba's cache at a folder of this
 source state, fills the registries (every scheme, model and integrator registers itself when
-imported) and gives the API: run, RunParams, ParameterError, open_runs. No module of sphcore
+imported) and gives the API: run, RunParams, ParameterError, open_runs, and Extension and load_plugin
+(a wall condition of one's own, docs/extensions.md); it registers the plug-ins installed
+packages name in the entry-point group ``sphcore.extensions``. No module of sphcore
 imports from it.
 """
 import hashlib
@@ -34,9 +36,12 @@ def _isolate_numba_cache() -> None:
 
 _isolate_numba_cache()
 
-from . import schemes  # noqa: E402,F401  (the registries: schemes, models, integrators, extensions, kernels)
+from . import extensions, schemes  # noqa: E402,F401  (the registries: schemes, models, integrators, extensions, kernels)
 from .errors import ParameterError  # noqa: E402,F401
+from .extensions import Extension, load_plugin  # noqa: E402,F401  (a wall condition of one's own)
 from .params import RunParams  # noqa: E402,F401
+
+extensions.load_plugins(extensions.entry_point_plugins())
 
 
 def run(params, progress=None):

@@ -137,7 +137,35 @@ def argv(p: RunParams) -> list:
             out.append(f"{flag}={','.join(number_text(v) for v in value)}")
         else:
             out.append(f"{flag}={number_text(value) if isinstance(value, float) else value}")
+    if extensions.is_plugin(p.extension):
+        out.append(f"--plugin={p.extension}={extensions.get(p.extension).module}")
     return out
+
+
+def _plugin(text: str) -> tuple:
+    """NAME=MODULE of --plugin -> (NAME, MODULE)."""
+    name, sep, module = text.partition("=")
+    if not sep or not name or not module:
+        raise argparse.ArgumentTypeError(f"expected NAME=MODULE (a module name or a .py path), got {text!r}")
+    return name, module
+
+
+PLUGIN_HELP = ("load a wall condition of one's own: the module (a dotted name on sys.path, or a .py path) "
+               "defines EXTENSION = sphcore.Extension(name=NAME, ...) (docs/extensions.md); repeat for several")
+
+
+def _add_plugin_option(parser) -> None:
+    parser.add_argument("--plugin", action="append", default=[], type=_plugin, metavar="NAME=MODULE",
+                        help=PLUGIN_HELP)
+
+
+def _load_plugins(plugins: list, prog: str) -> None:
+    """Register the --plugin extensions (UsageError naming the bad one)."""
+    for name, module in plugins:
+        try:
+            extensions.load_plugin(name, module)
+        except ValueError as exc:
+            raise UsageError(f"{prog}: error: argument --plugin: {exc}") from None
 
 
 def number_text(x: float) -> str:
@@ -224,6 +252,7 @@ def _add_run_options(parser, estimate: bool = False) -> None:
             lines.append(f"(default: {_default(field)})")
         parser.add_argument(flag, dest=field, default=argparse.SUPPRESS,
                             **{**kwargs, "help": "\n".join(lines).replace("%", "%%")})
+    _add_plugin_option(parser)
     parser.add_argument("--out", required=not estimate, help="output netCDF file")
     if estimate:
         parser.add_argument("--estimate", action="store_true",
@@ -248,11 +277,13 @@ def _parser() -> _Parser:
     batch.add_argument("runs", nargs="+", metavar="RUN", help="'--scheme ... --out FILE' of one run")
     inspect = commands.add_parser("inspect", allow_abbrev=False, help="one-screen summary of a run file")
     inspect.add_argument("file")
+    _add_plugin_option(inspect)
     warmup = commands.add_parser("warmup", help="compile every jitted loop into numba's cache (once, before "
                                                "parallel jobs)")
     warmup.add_argument("--kind", choices=schemes.KINDS, help="only the models of this kind (column: also the "
                                                               "driver's loops, so warm it first)")
-    commands.add_parser("registry", help="the registered schemes, models, integrators and extensions (Markdown)")
+    _add_plugin_option(commands.add_parser("registry", help="the registered schemes, models, integrators and "
+                                                            "extensions, plug-ins loaded by --plugin too (Markdown)"))
     commands.add_parser("clean-cache", help="remove numba's compiled-code cache of sphcore (every source state)")
     return parser
 
@@ -295,7 +326,8 @@ def _prepare(args: argparse.Namespace, prog: str, threads: int | None = None, sa
     """(RunParams, output path) of parsed run options, checked before any work (UsageError); with
     `same_run` (batch: the pipeline's keyed run paths) an existing run file of other parameters at
     the output is refused too."""
-    fields = {k: v for k, v in vars(args).items() if k not in ("command", "out", "estimate")}
+    fields = {k: v for k, v in vars(args).items() if k not in ("command", "out", "estimate", "plugin")}
+    _load_plugins(args.plugin, prog)
     if threads is not None:
         fields["threads"] = threads
     try:
@@ -524,6 +556,7 @@ def summary(ds) -> str:
 
 
 def _inspect(args: argparse.Namespace) -> int:
+    _load_plugins(args.plugin, "sphcore inspect")
     try:
         ds = io.read(args.file)
     except io.RunFileError as exc:
@@ -622,6 +655,7 @@ def _main(argv: list) -> int:
     if args.command == "batch":
         return _batch(args)
     if args.command == "registry":
+        _load_plugins(args.plugin, "sphcore registry")
         print(schemes.describe(), end="")
         return 0
     if args.command == "clean-cache":

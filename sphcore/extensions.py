@@ -29,11 +29,19 @@ through U_B at the wall (paper Fig. 4). TAKR divides the TAK Laplacian by
 Gamma_a = sum_{b in fluid} V_b W_ab (continuous: the integral of W over the
 fluid), which makes it exact on quadratic profiles (paper sec. V, last
 paragraph): our reconstruction of ref. [11].
+
+A user's own wall condition of this form is a *plug-in*: a module outside the
+package defining ``EXTENSION = Extension(...)``, loaded by :func:`load_plugin`
+(docs/extensions.md, "Your own wall condition").
 """
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import importlib.util
+import keyword
 import math
+import pathlib
 
 import numpy as np
 
@@ -50,6 +58,18 @@ class Extension:
     takeda: float = 0.0
     beta_max: float = math.inf
     renormalise: bool = False
+    #: where a plug-in came from (the module name or .py path :func:`load_plugin` read); None: built in
+    module: str | None = None
+
+    def __post_init__(self):
+        problem = invalid(self)
+        if problem:
+            raise ValueError(f"extension {self.name!r}: {problem}")
+
+    @property
+    def coefficients(self) -> dict:
+        """The affine form's coefficients by field name: what makes the extension (its run key)."""
+        return {f: getattr(self, f) for f in COEFFICIENTS}
 
     @property
     def wall_points(self) -> str:
@@ -88,6 +108,30 @@ class Extension:
                          float(self.renormalise)])
 
 
+#: the fields of the affine form, in the order of :meth:`Extension.as_numba`
+COEFFICIENTS = ("k_wall", "k_mirror", "k_shepard", "takeda", "beta_max", "renormalise")
+
+
+def invalid(ext) -> str | None:
+    """Why `ext`'s fields do not make an extension of the affine form (one line), or None."""
+    if not isinstance(ext.name, str) or not ext.name.isidentifier() or keyword.iskeyword(ext.name):
+        return f"name: must be a Python identifier (letters, digits, '_'), got {ext.name!r}"
+    if not isinstance(ext.description, str) or not ext.description.strip() or "\n" in ext.description:
+        return f"description: must be one non-empty line, got {ext.description!r}"
+    for field in ("k_wall", "k_mirror", "k_shepard", "takeda"):
+        value = getattr(ext, field)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return f"{field}: must be a finite number, got {value!r}"
+    b = ext.beta_max
+    if isinstance(b, bool) or not isinstance(b, (int, float)) or math.isnan(b) or b < 1.0:
+        return f"beta_max: must be a number >= 1 or math.inf, got {b!r}"
+    if not isinstance(ext.renormalise, bool):
+        return f"renormalise: must be True or False, got {ext.renormalise!r}"
+    if ext.module is not None and not isinstance(ext.module, str):
+        return f"module: must be a string or None, got {ext.module!r}"
+    return None
+
+
 REGISTRY: dict[str, Extension] = registry.EXTENSIONS
 
 
@@ -107,6 +151,79 @@ register(Extension("ADAMI", "Adami, Hu & Adams 2012: 2 U_B - Shepard fluid avera
                    k_wall=2.0, k_shepard=1.0))
 
 PAPER = ("U0M", "ASM", "TAK", "TAKR")
+#: the extensions of the package; every other one in REGISTRY is a plug-in
+BUILTIN = tuple(REGISTRY)
+#: the entry-point group a package names its plug-ins in (name = "module:attribute" or "module")
+ENTRY_POINTS = "sphcore.extensions"
+
+
+def is_plugin(name: str) -> bool:
+    return name not in BUILTIN
+
+
+def load_plugin(name: str, module: str) -> Extension:
+    """Import `module` (a dotted module name importable on sys.path, or the path of a .py file,
+    relative to the working directory or absolute), take its ``EXTENSION`` and register it as
+    `name`; loading the same plug-in again is a no-op. ValueError, one line naming the bad value,
+    for a module that cannot be imported, defines no EXTENSION of type Extension, names another
+    extension, or takes a built-in's name."""
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"plug-in name: must be a Python identifier, got {name!r}")
+    if name in BUILTIN:
+        raise ValueError(f"plug-in {name}: the name of a built-in extension ({', '.join(BUILTIN)}); choose another")
+    if not isinstance(module, str) or not module.strip():
+        raise ValueError(f"plug-in {name}: module must be a module name or a .py path, got {module!r}")
+    ext = _plugin_extension(name, module, _import(name, module))
+    known = REGISTRY.get(name)
+    if known is not None and known.coefficients == ext.coefficients:
+        return known
+    if known is not None:
+        raise ValueError(f"plug-in {name}: already loaded from {known.module} with other coefficients "
+                         f"({known.coefficients}); {module} gives {ext.coefficients}")
+    return register(ext)
+
+
+def _import(name: str, module: str):
+    try:
+        if module.endswith(".py"):
+            path = pathlib.Path(module)
+            if not path.is_file():
+                raise ValueError(f"plug-in {name}: module file {module!r} not found (from {pathlib.Path.cwd()})")
+            spec = importlib.util.spec_from_file_location(f"sphcore_plugin_{name}", path)
+            mod = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(mod)
+            return mod
+        return importlib.import_module(module)
+    except ValueError:
+        raise
+    except ModuleNotFoundError as exc:
+        raise ValueError(f"plug-in {name}: module {module!r} not found ({exc})") from None
+    except Exception as exc:  # the user's module failed while importing: say how, on one line
+        raise ValueError(f"plug-in {name}: importing {module!r} failed: {type(exc).__name__}: "
+                         f"{' '.join(str(exc).split())}") from None
+
+
+def _plugin_extension(name: str, module: str, mod) -> Extension:
+    ext = getattr(mod, "EXTENSION", None)
+    if not isinstance(ext, Extension):
+        raise ValueError(f"plug-in {name}: {module} defines no EXTENSION of type sphcore.Extension "
+                         f"(got {type(ext).__name__}); only the affine form of docs/extensions.md can be a plug-in")
+    if ext.name != name:
+        raise ValueError(f"plug-in {name}: {module} defines EXTENSION named {ext.name!r}, not {name!r}")
+    return dataclasses.replace(ext, module=module)
+
+
+def load_plugins(plugins: dict) -> list:
+    """:func:`load_plugin` for every {name: module} of `plugins`, in their order."""
+    return [load_plugin(name, module) for name, module in plugins.items()]
+
+
+def entry_point_plugins() -> dict:
+    """{name: module} of the installed packages' plug-ins (entry-point group ``sphcore.extensions``,
+    each ``NAME = "package.module"``)."""
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep.value.partition(":")[0] for ep in entry_points(group=ENTRY_POINTS)}
 
 
 def get(name: str) -> Extension:

@@ -60,7 +60,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from . import slip, sources
+from . import extensions, slip, sources
 from .errors import ParameterError
 from .params import RunParams
 from .version import __version__
@@ -273,7 +273,7 @@ def contents(result, command: str | None = None) -> tuple[dict, dict]:
             variables[name] = (dims, value)
     attrs = {"title": f"sphcore run: {p.scene} flow, {p.scheme} scheme, {p.extension} wall, "
                       f"h = {p.h:g}, h/dx = {p.hdx_used:g}",
-             **p.as_attrs(), **provenance()}  # below: the run's own values win
+             **p.as_attrs(), **plugin_attrs(p.extension), **provenance()}  # below: the run's own values win
     attrs.update(hdx=p.hdx_used, hdx_requested=p.hdx, dx=p.dx, gradp=result.gradp, threads=p.threads,
                  stop_reason=result.stop_reason, dt_bound=result.dt_bound,
                  simulation_code=sources.hashes()["sim"])
@@ -670,7 +670,13 @@ def run_params(attrs: dict) -> RunParams:
         elif isinstance(value, np.generic):
             value = value.item()
         fields[f.name] = value
-    return RunParams(**fields)
+    p = RunParams(**fields)
+    coefficients = plugin_attrs(p.extension, with_module=False)
+    recorded = {k: _attr_value(attrs.get(k)) for k in coefficients}
+    if recorded != coefficients:  # another formula under the plug-in's name: another run
+        raise ValueError(f"extension {p.extension}: the file's coefficients {recorded} are not those of the "
+                         f"plug-in loaded ({coefficients})")
+    return p
 
 
 @functools.lru_cache(maxsize=None)  # a plan labels its few h and h/dx values thousands of times
@@ -692,7 +698,20 @@ def _key_fields(p: RunParams) -> dict:
         if f.name in NOT_IN_KEY or (value == getattr(defaults, f.name) and f.default is not dataclasses.MISSING):
             continue
         out[f.name] = list(value) if isinstance(value, tuple) else value
+    out.update(plugin_attrs(p.extension, with_module=False))
     return out
+
+
+def plugin_attrs(name: str, with_module: bool = True) -> dict:
+    """A plug-in extension's coefficients (``extension_<field>``, booleans as 0/1) and, with
+    `with_module`, the module it came from (``extension_module``): what its run key and run file
+    carry, so that another formula under the same name is another run (docs/data.md); an
+    uncapped beta_max is the text "inf". {} for a built-in extension, whose key is its name alone."""
+    if not extensions.is_plugin(name):
+        return {}
+    ext = extensions.get(name)
+    out = {f"extension_{k}": float(v) if math.isfinite(v) else "inf" for k, v in ext.coefficients.items()}
+    return {**out, "extension_module": ext.module} if with_module else out
 
 
 @functools.lru_cache(maxsize=None)
