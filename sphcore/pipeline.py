@@ -194,9 +194,40 @@ def expanded_size(value, key: str = "config", memo: dict | None = None, open_: s
     return memo[id(value)]
 
 
+def plugins(config: dict) -> dict:
+    """{name: module} of a config's ``extensions`` (its plug-ins, docs/extensions.md), a relative .py
+    path resolved against the working directory, else the workflow's folder (ROOT): absolute, so
+    that every job, on any node and in any folder, imports the same file. ConfigError for a value
+    that is no mapping of names to text."""
+    given = config.get("extensions", {}) if isinstance(config, dict) else {}
+    if not isinstance(given, dict):
+        fail("extensions", f"{given!r} is not a mapping of NAME: module")
+    out = {}
+    for name, module in given.items():
+        if not isinstance(module, str) or not module.strip():
+            fail(f"extensions.{name}", f"{module!r} is not a module name or a .py path")
+        if module.endswith(".py") and not os.path.isabs(module):
+            here = pathlib.Path(module).resolve()
+            module = str(here if here.is_file() else ROOT / module)
+        out[name] = module
+    return out
+
+
+def load_plugins(config: dict) -> None:
+    """Register a config's plug-ins (:func:`plugins`): ConfigError naming the bad one, before any job."""
+    for name, module in plugins(config).items():
+        try:
+            extensions.load_plugin(str(name), module)
+        except ValueError as exc:
+            fail(f"extensions.{name}", str(exc))
+
+
 def validate(config: dict) -> dict:
-    """A copy of `config` checked against the schema, with its defaults filled in."""
+    """A copy of `config` checked against the schema, with its defaults filled in; its plug-ins
+    (``extensions``) are loaded first, so that its sweeps may name them."""
     import jsonschema
+
+    load_plugins(config)
 
     size = expanded_size(config)
     if size > MAX_CONFIG_VALUES:

@@ -54,6 +54,11 @@ EXT_COLORS = {"U0M": "#000000", "ASM": "#0b3d91", "TAK": "#c0392b", "TAKR": "#3c
 EXT_MARKERS = {"U0M": "o", "ASM": "s", "TAK": "^", "TAKR": "v", "TAKC": "D", "ADAMI": "P"}
 EXT_LINES = {"U0M": "-", "ASM": (0, (5, 2)), "TAK": (0, (5, 2, 1, 2)), "TAKR": (0, (1, 1.5)),
              "TAKC": (0, (9, 2, 1, 2, 1, 2)), "ADAMI": (0, (2, 3))}
+#: the plug-ins' looks (docs/extensions.md), taken in turn in registry order: a plug-in never
+#: takes a built-in's colour, and keeps its look from figure to figure
+PLUGIN_COLORS = ("#8e44ad", "#16a085", "#d35400", "#7f8c8d", "#b03a7a", "#2c3e50")
+PLUGIN_MARKERS = ("X", "*", "h", "<", ">", "d")
+PLUGIN_LINES = ((0, (4, 1, 1, 1, 1, 1)), (0, (7, 3)), (0, (1, 3)), (0, (3, 1)), (0, (6, 1, 1, 1)), (0, (2, 1)))
 #: the line style of each scheme where several share a panel
 SCHEME_LINES = {"continuous": ":", "eulerian": "-", "lagrangian": "--"}
 EQ_START = {"U0M": "eq. (10)", "ASM": "eq. (11)", "TAK": "eq. (12)", "TAKR": "TAKR"}
@@ -98,14 +103,30 @@ def save(fig, pdf, png, prov: dict | None = None) -> None:
 
 
 def ext_label(ext: str) -> str:
-    """'TAKC (beyond the paper)' for the extensions the paper does not have."""
-    return ext if ext in extensions.PAPER else f"{ext} (beyond the paper)"
+    """'TAKC (beyond the paper)' for the extensions the paper does not have, 'MINE (plug-in)' for a
+    user's own."""
+    if ext in extensions.PAPER:
+        return ext
+    return f"{ext} (beyond the paper)" if ext in extensions.BUILTIN else f"{ext} (plug-in)"
+
+
+def ordered_extensions(names) -> list:
+    """The distinct extensions of `names` in registry order (the built-ins, then the plug-ins as
+    loaded), any not registered after them by name: how every legend and table lists them."""
+    present = set(map(str, names))
+    return [e for e in extensions.REGISTRY if e in present] + sorted(present - set(extensions.REGISTRY))
 
 
 def ext_style(ext: str) -> dict:
-    """Colour, marker and line style of an extension; hollow markers beyond the paper."""
-    color = EXT_COLORS.get(ext, "k")
-    return {"color": color, "marker": EXT_MARKERS.get(ext, "o"), "ls": EXT_LINES.get(ext, "-"),
+    """Colour, marker and line style of an extension; hollow markers beyond the paper. A plug-in
+    takes the PLUGIN_* looks in turn, by its place among the plug-ins loaded (registry order)."""
+    if ext in EXT_COLORS:
+        color, marker, line = EXT_COLORS[ext], EXT_MARKERS[ext], EXT_LINES[ext]
+    else:
+        plugins = [e for e in extensions.REGISTRY if e not in EXT_COLORS]
+        i = plugins.index(ext) if ext in plugins else len(plugins)
+        color, marker, line = (looks[i % len(looks)] for looks in (PLUGIN_COLORS, PLUGIN_MARKERS, PLUGIN_LINES))
+    return {"color": color, "marker": marker, "ls": line,
             "mfc": color if ext in extensions.PAPER else "white", "mec": "k" if color == EXT_COLORS["ADAMI"] else color}
 
 

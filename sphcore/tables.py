@@ -95,6 +95,12 @@ def _ext_order(name: str) -> int:
 
 # -- first-step slip (eq. 22, 28, 35) -------------------------------------------------
 
+def _closed(ext: str) -> bool:
+    """Whether eq. (10)-(12) reach `ext` (`theory.closed_form_missing`: not ADAMI's Shepard term, nor
+    a plug-in's like it); a table gives NaN where they do not."""
+    return theory.closed_form_missing(extensions.get(ext)) is None
+
+
 #: the extensions whose first-step slip and boundary Laplacian the paper prints
 PRINTED = ("U0M", "ASM", "TAK")
 
@@ -118,7 +124,7 @@ def first_step_slip_table(ds: xr.Dataset) -> pd.DataFrame:
         uw = one["u_wall"].values
         if len(uw) < 2:
             continue
-        truncated = theory.first_step_slip(ext, gradp, mu, rho, h, dt, m)
+        truncated = theory.first_step_slip(ext, gradp, mu, rho, h, dt, m) if _closed(ext) else math.nan
         printed = theory.first_step_slip_printed(ext, gradp, rho, h, dt) if ext in PRINTED else math.nan
         dv1 = float(uw[1] - uw[0])
         rows.append({"scheme": str(one["scheme"].item()), "extension": ext, "h": h,
@@ -153,7 +159,7 @@ def laplacian_boundary_table(extensions_=("U0M", "ASM", "TAK", "TAKR"), powers=(
     for ext in extensions_:
         for p in powers:
             for h in hs:
-                truncated = theory.boundary_laplacian(ext, p, h, m)
+                truncated = theory.boundary_laplacian(ext, p, h, m) if _closed(ext) else math.nan
                 printed = theory.boundary_laplacian_printed(ext, p, h) if ext in PRINTED else math.nan
                 cont = probes.continuous_wall_laplacian(ext, p, h, hdx_continuous, kernel, kernel_dim, support)
                 eul = probes.eulerian_wall_probe(ext, p, h, hdx_eulerian, kernel, kernel_dim, support)

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
+from . import extensions, kernels
 
 #: the constants the paper prints after eq. (9), those of the untruncated Gaussian
 PAPER = kernels.untruncated_moments()
@@ -53,22 +53,39 @@ def moments(kernel="gaussian", support: float = 3.0, dim: int = 2) -> kernels.Mo
 def boundary_laplacian(extension: str, p: int, h: float, kernel="gaussian", *, support: float = 3.0,
                        dim: int = 2) -> float:
     """Eq. (10)-(12): <Lap u>(x', 0), the kernel Laplacian at the wall of u = U_B + x_d^p (p = 1, 2,
-    3) for the wall condition `extension` (U0M, ASM, TAK, TAKR), in 1/m^(2-p)."""
+    3) for the wall condition `extension` (a registered name, plug-ins too), in 1/m^(2-p).
+
+    From the affine form (`sphcore.extensions`) at a node on the wall (d_a -> 0, u_a = U_B): the
+    fluid half gives f_p = 2 M1/h (p = 1), 2 h^{p-2} K_p (p >= 2), U0M's value; the mirror term
+    takes k_m of it back (ASM's ghost is the odd image), and uncapped Takeda's -(d_b/d_a)(u_a - U_B)
+    tends to the linear continuation -d_b for p = 1 (tau f_1 back) and to 0 for p >= 2 (a clamp
+    beta_max < inf gives 0 for every p: U0M's value); renormalise divides by Gamma(0) = C0/2:
+
+        <Lap u>(0) = [(1 - k_m) f_p - tau [beta_max = inf, p = 1] f_1] / (C0/2 if renormalised)
+
+    ValueError (no closed form) for a Shepard term, whose value depends on the whole field, or a
+    form that does not keep a constant u = U_B (k_U - k_m - k_s + tau != 1)."""
+    ext = extensions.get(extension)
     m = moments(kernel, support, dim)
     if p < 1:
         raise ValueError(f"p must be >= 1, got {p}")
-    half = {2: m.K2, 3: m.K3}
     if p > 3:
         raise ValueError("moments are tabulated up to p = 3")
-    value_p = 2.0 * h ** (p - 2) * half[p] if p >= 2 else None
-    if extension == "U0M":
-        return 2.0 * m.M1 / h if p == 1 else value_p
-    if extension == "ASM":
-        return 0.0
-    if extension in ("TAK", "TAKR"):
-        v = 0.0 if p == 1 else value_p
-        return v / (m.C0 / 2.0) if extension == "TAKR" else v
-    raise ValueError(f"no closed form for extension {extension!r}")
+    why = closed_form_missing(ext)
+    if why:
+        raise ValueError(f"no closed form for extension {extension!r}: {why}")
+    fluid = 2.0 * m.M1 / h if p == 1 else 2.0 * h ** (p - 2) * {2: m.K2, 3: m.K3}[p]
+    value = (1.0 - ext.k_mirror) * fluid - (ext.takeda * fluid if ext.singular_at_wall and p == 1 else 0.0)
+    return value / (m.C0 / 2.0) if ext.renormalise else value
+
+
+def closed_form_missing(ext) -> str | None:
+    """Why eq. (10)-(12)'s closed form (:func:`boundary_laplacian`) does not reach an Extension, or None."""
+    if ext.k_shepard:
+        return "its Shepard average depends on the whole field"
+    if ext.k_wall - ext.k_mirror - ext.k_shepard + ext.takeda != 1.0:
+        return "it does not keep a constant velocity u = U_B (k_U - k_m - k_s + tau != 1)"
+    return None
 
 
 def boundary_laplacian_printed(extension: str, p: int, h: float) -> float:

@@ -3,6 +3,8 @@
 # parameters on purpose (gradp, mu), so that nothing downstream may assume them.
 experiment: ci          # results/ci/
 standalone: true        # complete in itself: config.yaml is not merged under it, on a cluster node too
+extensions:             # a wall condition of one's own (docs/extensions.md), run beside the paper's
+  TAKC2: examples/takeda_clamp2.py
 
 physics:
   scene: poiseuille
@@ -14,20 +16,20 @@ physics:
   kernel: gaussian
 
 continuous:
-  extensions: [U0M, ASM, TAK, TAKR]
+  extensions: [U0M, ASM, TAK, TAKR, TAKC2]
   h: &h ["1/10", "1/15"]
   hdx: [6]
   integrators: [euler, steady]   # steady: not for TAK, TAKR (singular wall node); skipped
 
 eulerian:
-  extensions: [U0M, ASM, TAK, TAKR]
+  extensions: [U0M, ASM, TAK, TAKR, TAKC2]
   h: *h
   hdx: [6]
   integrators: [euler]
 
 lagrangian:
   enabled: true
-  extensions: [U0M, ASM, TAK]
+  extensions: [U0M, ASM, TAK, TAKC2]
   h: ["1/10", "1/15"]
   hdx: [2]
   L1: 0.2
@@ -50,20 +52,20 @@ figures:
   fig16: {scheme: eulerian, extension: ASM, h: *h, hdx: 6, integrators: [euler, steady]}
   fig17:
     panels:
-      - {scheme: eulerian, extensions: [U0M, ASM, TAK], h: *h, hdx: 6}
-      - {scheme: lagrangian, extensions: [U0M, ASM, TAK], h: ["1/10", "1/15"], hdx: 2}
+      - {scheme: eulerian, extensions: [U0M, ASM, TAK, TAKC2], h: *h, hdx: 6}
+      - {scheme: lagrangian, extensions: [U0M, ASM, TAK, TAKC2], h: ["1/10", "1/15"], hdx: 2}
 
 tables:
   laplacian_boundary:
-    extensions: [U0M, ASM, TAK, TAKR]
+    extensions: [U0M, ASM, TAK, TAKR, TAKC2]
     h: ["1/10", "1/20"]
     hdx_continuous: 6
     hdx_eulerian: 12
   first_step_slip:
-    extensions: [U0M, ASM, TAK]
+    extensions: [U0M, ASM, TAK, TAKC2]
     hdx: {continuous: 6, eulerian: 6}
   slip_fits:
-    extensions: [U0M, ASM, TAK, TAKR]
+    extensions: [U0M, ASM, TAK, TAKR, TAKC2]
     hdx: {continuous: 6, eulerian: 6, lagrangian: 2}
   slip_estimators:
     extensions: [U0M, ASM, TAK]
@@ -110,13 +112,13 @@ reports:              # one case of each kind, tiny
       "particles_{extension}_h{h}_hdx{hdx}": {scheme: lagrangian, model: particles, extension: TAK, h: "1/10",
                                               hdx: 2, L1: 0.2, tol: 1.0e-3}
   lagrangian_claims:   # steady and window candidates; the window from 5 to 6.5 slowest-mode times (0.46 to 0.60 s here)
-    defaults: {extension: [U0M, ASM, TAK], h: ["1/10", "1/15"], hdx: 2}
+    defaults: {extension: [U0M, ASM, TAK, TAKC2], h: ["1/10", "1/15"], hdx: 2}
     cases:
       "eulerian_{extension}_h{h}": {label: eulerian, scheme: eulerian, integrator: steady, hdx: "512/15"}
       "eulerianw_{extension}_h{h}": {label: eulerian_window, scheme: eulerian, hdx: "512/15", window_start: 5,
                                      t_max_modes: 6.5, tol: 1.0e-12}
       "rows_{extension}_h{h}": {label: lattice, scheme: lagrangian, model: rows, integrator: steady,
-                                extension: [U0M, ASM, TAK, TAKC]}
+                                extension: [U0M, ASM, TAK, TAKC, TAKC2]}
       "offset{wall_offset}_{extension}_h{h}": {label: wall_offset, scheme: lagrangian, model: rows, integrator: steady,
                                                wall_offset: [-0.5, 0.25]}
       "rowsw_{extension}_h{h}": {label: lattice_window, scheme: lagrangian, model: rows, window_start: 5, t_max_modes: 6.5,

@@ -147,17 +147,27 @@ def _variants(table: pd.DataFrame, cand: Candidate):
         yield cand.name.format(value=f"{value:g}"), mine[mine[cand.sweep] == value]
 
 
+def shown(table: pd.DataFrame) -> list:
+    """The extensions the matrix reads: the paper's three claims' (EXTENSIONS), then every other
+    extension of `table` in registry order (a plug-in's R beside theirs, docs/extensions.md), but
+    those standing in for TAK in a candidate."""
+    standins = {c.tak_as for c in CANDIDATES}
+    return list(EXTENSIONS) + [e for e in plots.ordered_extensions(table.get("extension", ()))
+                               if e not in EXTENSIONS and e not in standins]
+
+
 def ratios_table(table: pd.DataFrame) -> pd.DataFrame:
     """R per candidate x estimator x extension x h, with the seeds, L1 and the 95 % interval of the
-    lagrangian side off the lattice. A candidate whose runs (or reference runs) are absent, or whose
-    runs are not in the candidate's state, is left out."""
+    lagrangian side off the lattice, for every extension :func:`shown` reads. A candidate whose runs
+    (or reference runs) are absent, or whose runs are not in the candidate's state, is left out."""
     rows = []
+    exts = shown(table)
     for cand in CANDIDATES:
         ref_all = table[(table.label == cand.reference) & (table.state == cand.state)]
         for name, mine in _variants(table, cand):
-            rows += _not_in_state(name, cand, mine[mine.state != cand.state], ref_all)
+            rows += _not_in_state(name, cand, mine[mine.state != cand.state], ref_all, exts)
             mine = mine[mine.state == cand.state]
-            for ext in EXTENSIONS:
+            for ext in exts:
                 lag_ext = cand.tak_as if (cand.tak_as and ext == "TAK") else ext
                 for h in sorted(mine[mine.extension == lag_ext].h.unique()):
                     lag = mine[(mine.extension == lag_ext) & np.isclose(mine.h, h, rtol=1e-9)]
@@ -182,14 +192,14 @@ def ratios_table(table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _not_in_state(name: str, cand: Candidate, runs: pd.DataFrame, ref_all: pd.DataFrame) -> list[dict]:
+def _not_in_state(name: str, cand: Candidate, runs: pd.DataFrame, ref_all: pd.DataFrame, exts: list) -> list[dict]:
     """Rows without a ratio (NaN) for a candidate's runs that ended in another state than the
     candidate's (a diverged WCSPH run), where the reference exists: the matrix then shows the
     candidate with that state instead of leaving it out."""
     rows = []
     for r in runs.itertuples():
         ext = "TAK" if cand.tak_as and r.extension == cand.tak_as else r.extension
-        if ext not in EXTENSIONS or not np.isclose(ref_all.h, r.h, rtol=1e-9).any():
+        if ext not in exts or not np.isclose(ref_all.h, r.h, rtol=1e-9).any():
             continue
         rows += [{"candidate": name, "label": cand.label, "group": cand.group, "estimator": e, "state": r.state,
                   "extension": ext, "lagrangian_extension": r.extension, "h": r.h,
@@ -208,18 +218,21 @@ def claims(medians: dict) -> dict:
 
 
 def matrix(ratios: pd.DataFrame) -> pd.DataFrame:
-    """One row per (candidate, estimator): the state, the median R over h of U0M, ASM and TAK, the h
-    range, and which claims appear (0/1)."""
+    """One row per (candidate, estimator): the state, the median R over h of U0M, ASM and TAK (and
+    of every other extension of `ratios`, NaN where a candidate has none), the h range, and which
+    of the paper's claims appear (0/1)."""
     rows = []
     order = list(dict.fromkeys(ratios["candidate"]))
+    others = [e for e in shown(ratios) if e not in EXTENSIONS]
     for (candidate, e), group in ratios.groupby(["candidate", "estimator"], sort=False):
-        medians = {ext: float(np.median(group[group.extension == ext]["ratio"])) for ext in EXTENSIONS
+        medians = {ext: float(np.median(group[group.extension == ext]["ratio"])) for ext in EXTENSIONS + tuple(others)
                    if (group.extension == ext).any()}
-        if len(medians) < len(EXTENSIONS):
+        if not set(EXTENSIONS) <= set(medians):
             continue
         hs = sorted(group.h.unique())
         rows.append({"candidate": candidate, "estimator": e, "state": ", ".join(dict.fromkeys(group.state)),
-                     "group": group.group.iloc[0], **{f"median_{x}": medians[x] for x in EXTENSIONS},
+                     "group": group.group.iloc[0],
+                     **{f"median_{x}": medians.get(x, math.nan) for x in EXTENSIONS + tuple(others)},
                      "h_range": f"{selection.fraction_label(hs[-1])} .. {selection.fraction_label(hs[0])}",
                      "seeds": int(group.seeds.max()), **{k: int(v) for k, v in claims(medians).items()}})
     out = pd.DataFrame(rows)
@@ -436,7 +449,7 @@ def make(paths, outputs, options) -> None:
     writing.write_table(ratios, outputs["csv"], outputs["md"], "The paper's sec. VII claims: the median over h of "
                         "R = slip lagrangian / slip reference, per candidate cause and slip estimator (the CSV: R "
                         "at every h)", note="\n".join(note), md_table=mat,
-                        md_formats={f"median_{e}": ".4g" for e in EXTENSIONS}, lead="\n".join(lead))
+                        md_formats={f"median_{e}": ".4g" for e in shown(ratios)}, lead="\n".join(lead))
     plots.save(plot_matrix(mat), outputs["pdf"], outputs["png"])
     if "answer_csv" in outputs:
         answer.make(ratios, mat, outputs)

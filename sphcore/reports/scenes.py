@@ -129,8 +129,8 @@ def plot_startup(datasets, table: pd.DataFrame, show=("eulerian", "ASM"), marker
     b.set_xlabel("h (m)")
     b.set_ylabel(r"$\max|u-u_{series}|/\max u^*$ at t = 0.1 s")
     plots.panel_title(b, "b", "error against the Morris series at t = 0.1 s")
-    exts = [e for e in plots.EXT_COLORS if e in set(table["extension"])]
-    ext_handles = [plt.Line2D([], [], ls="none", color=plots.EXT_COLORS[e], marker=plots.EXT_MARKERS[e],
+    exts = plots.ordered_extensions(table["extension"])
+    ext_handles = [plt.Line2D([], [], ls="none", color=plots.ext_style(e)["color"], marker=plots.ext_style(e)["marker"],
                               mec=plots.ext_style(e)["mec"], label=plots.ext_label(e)) for e in exts]
     hdx = table.groupby("scheme")["hdx"].unique()
     scheme_handles = [plt.Line2D([], [], color="0.3", marker="o", **{"mfc": "0.3", **SCHEME_LOOK[sc]},
@@ -205,8 +205,9 @@ def plot_couette(datasets, table: pd.DataFrame):
     plots.panel_title(b, "b", "slip at the moving wall at the final state:\n" + "; ".join(
         f"{STATE_NAMES.get(st, st)}: {', '.join(sorted(exts))}" for st, exts in states.items()))
     b.grid(True, which="both", alpha=0.3)
-    exts = [e for e in plots.EXT_COLORS if e in set(table["extension"])]
-    handles = [plt.Line2D([], [], color=plots.EXT_COLORS[e], ls=plots.ext_style(e)["ls"], marker=plots.EXT_MARKERS[e],
+    exts = plots.ordered_extensions(table["extension"])
+    handles = [plt.Line2D([], [], color=plots.ext_style(e)["color"], ls=plots.ext_style(e)["ls"],
+                          marker=plots.ext_style(e)["marker"],
                           mfc="white", label=plots.ext_label(e)) for e in exts]
     handles += [plt.Line2D([], [], color="k", ls=plots.SCHEME_LINES["continuous"], marker="o", label="continuous: "
                            "line (a), dotted, small filled (b)"),

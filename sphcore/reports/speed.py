@@ -144,8 +144,8 @@ def plot_speed_vs_error(table: pd.DataFrame):
         ax.set_xlabel(r"$\max|u-u^*|$ at the run's final state (m/s)")
     for ax in axes[:, 0]:
         ax.set_ylabel("time to the answer: build + solve (s)")
-    handles = [plt.Line2D([], [], color=plots.EXT_COLORS[e], lw=2.5, label=plots.ext_label(e))
-               for e in plots.EXT_COLORS if e in set(shown["extension"])]
+    handles = [plt.Line2D([], [], color=plots.ext_style(e)["color"], lw=2.5, label=plots.ext_label(e))
+               for e in plots.ordered_extensions(shown["extension"])]
     grey = dict(color="k", mfc="0.7", ls="none")  # the shape alone: neither filled nor hollow
     column = set(shown.loc[~shown["model"].isin(list(MODEL_MARKERS)), "integrator"])
     handles += [plt.Line2D([], [], marker=m, **grey, label=f"shape: {i}" + (" (lagrangian rows)" if i == "leapfrog"

@@ -166,6 +166,16 @@ properties:
       true: the config is complete in itself, and config.yaml is not merged under it (what
       --replace-workflow-config does; a cluster's job steps are not given that flag, so a config
       run that way says it here)
+  extensions:
+    type: object
+    default: {}
+    description: >-
+      wall conditions of one's own (plug-ins, docs/extensions.md): NAME: the module defining
+      EXTENSION = sphcore.Extension(name=NAME, ...), a dotted module name on sys.path or a .py
+      path (relative to the working directory, else to the workflow's folder); every sweep,
+      figure, table and report may then name NAME
+    propertyNames: {pattern: '^[A-Za-z_][A-Za-z0-9_]*$'}
+    additionalProperties: {type: string, minLength: 1}
   experiment:
     type: string
     pattern: '^[A-Za-z0-9][A-Za-z0-9_.-]*$'
