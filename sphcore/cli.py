@@ -155,13 +155,13 @@ PLUGIN_HELP = ("load a wall condition of one's own: the module (a dotted name on
 
 
 def _add_plugin_option(parser) -> None:
-    parser.add_argument("--plugin", action="append", default=[], type=_plugin, metavar="NAME=MODULE",
+    parser.add_argument("--plugin", action="append", default=argparse.SUPPRESS, type=_plugin, metavar="NAME=MODULE",
                         help=PLUGIN_HELP)
 
 
-def _load_plugins(plugins: list, prog: str) -> None:
-    """Register the --plugin extensions (UsageError naming the bad one)."""
-    for name, module in plugins:
+def _load_plugins(args: argparse.Namespace, prog: str) -> None:
+    """Register the --plugin extensions of `args` (UsageError naming the bad one)."""
+    for name, module in getattr(args, "plugin", ()):
         try:
             extensions.load_plugin(name, module)
         except ValueError as exc:
@@ -327,7 +327,7 @@ def _prepare(args: argparse.Namespace, prog: str, threads: int | None = None, sa
     `same_run` (batch: the pipeline's keyed run paths) an existing run file of other parameters at
     the output is refused too."""
     fields = {k: v for k, v in vars(args).items() if k not in ("command", "out", "estimate", "plugin")}
-    _load_plugins(args.plugin, prog)
+    _load_plugins(args, prog)
     if threads is not None:
         fields["threads"] = threads
     try:
@@ -556,7 +556,7 @@ def summary(ds) -> str:
 
 
 def _inspect(args: argparse.Namespace) -> int:
-    _load_plugins(args.plugin, "sphcore inspect")
+    _load_plugins(args, "sphcore inspect")
     try:
         ds = io.read(args.file)
     except io.RunFileError as exc:
@@ -655,8 +655,9 @@ def _main(argv: list) -> int:
     if args.command == "batch":
         return _batch(args)
     if args.command == "registry":
-        _load_plugins(args.plugin, "sphcore registry")
-        print(schemes.describe(), end="")
+        _load_plugins(args, "sphcore registry")
+        print(schemes.describe([*extensions.entry_point_plugins(), *(n for n, _ in getattr(args, "plugin", ()))]),
+              end="")
         return 0
     if args.command == "clean-cache":
         from . import cache

@@ -82,6 +82,11 @@ class Extension:
         """True if beta -> infinity as d_a -> 0 (uncapped Takeda)."""
         return bool(self.takeda) and not math.isfinite(self.beta_max)
 
+    def without_takeda(self) -> "Extension":
+        """The form with its Takeda term taken out (tau = 0): what remains of it on a node on the
+        wall, where uncapped Takeda's term is its limit d_a -> 0 (`sphcore.schemes.continuous`)."""
+        return dataclasses.replace(self, takeda=0.0)
+
     def beta(self, d_a, d_b):
         """Takeda factor beta = min(beta_max, 1 + d_b/d_a) (Morris 1997 clamp if finite)."""
         d_a = np.asarray(d_a, dtype=float)
@@ -106,6 +111,16 @@ class Extension:
         return np.array([self.k_wall, self.k_mirror, self.k_shepard, self.takeda,
                          self.beta_max if math.isfinite(self.beta_max) else 1e300,
                          float(self.renormalise)])
+
+
+def describe_coefficients(ext: Extension) -> str:
+    """The coefficients that are not at their defaults, as the docs write them: 'k_U = 2, k_m = 1'."""
+    names = {"k_wall": "k_U", "k_mirror": "k_m", "k_shepard": "k_s", "takeda": "tau", "beta_max": "beta_max",
+             "renormalise": "renormalised"}
+    defaults = Extension("x", "x").coefficients
+    parts = [names[k] if isinstance(v, bool) else f"{names[k]} = {v:g}" for k, v in ext.coefficients.items()
+             if v != defaults[k] and not (k == "beta_max" and not ext.takeda)]
+    return ", ".join(parts) or "none (u_b = 0)"
 
 
 #: the fields of the affine form, in the order of :meth:`Extension.as_numba`

@@ -3,9 +3,12 @@ session's end prints what tests recorded as `summary` (record_property), also un
 the longest files are collected first, so that `make test`'s two workers start on them."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from sphcore import extensions
 from sphcore.params import RunParams
 from sphcore.result import RunResult
 
@@ -30,6 +33,19 @@ def fake_result(scheme="eulerian", extension="ASM", h=1 / 20, hdx=2.0, n_t=3, n_
         u_std=0.001 * np.ones_like(u) if two_d else None, pairs=4567 if two_d else 0,
         peak_memory_mb=87.5, extra_attrs={"note": "fake", "flag": True},
     )
+
+
+#: the plug-ins the registry-wide tests run beside the built-ins: the worked example of
+#: docs/extensions.md, loaded by its path, and one with every term of the affine form (tests/mixed_wall.py),
+#: loaded by its module name
+PLUGINS = {"TAKC2": str(Path(__file__).parents[1] / "examples" / "takeda_clamp2.py"), "MIXED": "mixed_wall"}
+
+
+def every_extension() -> list:
+    """The built-in extensions and the test plug-ins (PLUGINS, loaded here): what a test that holds
+    for every wall condition of the affine form is parametrized over."""
+    extensions.load_plugins(PLUGINS)
+    return [*extensions.BUILTIN, *PLUGINS]
 
 
 @pytest.fixture

@@ -14,8 +14,9 @@ from sphcore import ParameterError, RunParams, extensions, kernels, scenes
 from sphcore.progress import Progress
 from sphcore.schemes import eulerian
 from sphcore.schemes import particles as lg
+from conftest import every_extension  # tests/ is on sys.path (pytest imports conftest.py from there)
 
-EXTENSIONS = ["U0M", "ASM", "TAK", "TAKR", "TAKC", "ADAMI"]
+EXTENSIONS = every_extension()  # the built-ins and the test plug-ins (conftest.PLUGINS)
 PHYS = dict(gradp=-3.0, mu=1.3)
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from sphcore import RunParams, cli, io, pipeline, sources
+from sphcore import RunParams, cli, extensions, io, pipeline, sources
 
 ROOT = Path(__file__).resolve().parents[1]
 CI = yaml.safe_load((ROOT / "tests" / "config.ci.yaml").read_text())
@@ -39,12 +39,21 @@ def test_sweep_is_every_combination_with_labels():
 
 
 def test_argv_is_the_inverse_of_the_cli(plan):
-    """Every run of the plan: its command line parses back to the same RunParams."""
+    """Every run of the plan: its command line parses back to the same RunParams, a plug-in's with the
+    module it is loaded from (the tiny config runs one), so that a job on any node loads it too."""
+    plugins = 0
     for path, p in plan.runs.items():
         tokens = shlex.split(plan.argv(path))
         args = cli._run_parser().parse_args(cli._glue_negative_values(tokens))
-        fields = {k: v for k, v in vars(args).items() if k != "out"}
+        fields = {k: v for k, v in vars(args).items() if k not in ("out", "plugin")}
         assert RunParams(**fields) == p.replace(threads=1) and args.out == path
+        if extensions.is_plugin(p.extension):
+            plugins += 1
+            assert vars(args)["plugin"] == [(p.extension, extensions.get(p.extension).module)]
+            assert Path(extensions.get(p.extension).module).is_absolute()
+        else:
+            assert "plugin" not in vars(args)
+    assert plugins > 0
 
 
 def _find(plan, study=None, **fields):

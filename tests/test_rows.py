@@ -12,8 +12,9 @@ from sphcore import RunParams, extensions, kernels, scenes
 
 from sphcore.schemes import rows as lr
 from sphcore.schemes.rows import C_PAIR, CUT2, DX, GAMMA_SCALE, INV_H2
+from conftest import every_extension  # tests/ is on sys.path (pytest imports conftest.py from there)
 
-EXTENSIONS = ["U0M", "ASM", "TAK", "TAKR", "TAKC", "ADAMI"]
+EXTENSIONS = every_extension()  # the built-ins and the test plug-ins (conftest.PLUGINS)
 
 
 # The reference: the row model with the direct lattice sums E = sum_m exp(-[(d + m dx)^2 + dy^2]/h^2),

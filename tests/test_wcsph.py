@@ -16,9 +16,10 @@ from sphcore import ParameterError, RunParams, extensions, kernels, scenes
 from sphcore import io as runio
 from sphcore.progress import Progress
 from sphcore.schemes import packing, particles, wcsph
+from conftest import every_extension  # tests/ is on sys.path (pytest imports conftest.py from there)
 
 PHYS = dict(gradp=-3.0, mu=1.3)
-EXTENSIONS = ["U0M", "ASM", "TAK", "TAKR", "TAKC", "ADAMI"]
+EXTENSIONS = every_extension()  # the built-ins and the test plug-ins (conftest.PLUGINS)
 
 
 def make(ext="U0M", h=1 / 10, **kw):

@@ -179,15 +179,16 @@ class RowBuilder:
             cols, S = shepard
             self.add(cols, (w * c_s) @ S)
 
-    def add_singular_takeda(self, w, d_b, U_B, slope_idx, slope_coef, slope_const):
-        """Uncapped Takeda at a fluid point ON the wall (d_a = 0, continuous scheme):
-        u_b - u_a = -(u_a - U_B) - d_b * du/dn, the limit d_a -> 0 of eq. (12)'s extension,
-        with du/dn = slope_coef . u[slope_idx] + slope_const * U_B (one-sided, through U_B)."""
-        self.add([self.a], [-w.sum()])
-        self.const += float(w.sum()) * U_B
+    def add_singular_takeda(self, w, tau, d_b, U_B, slope_idx, slope_coef, slope_const):
+        """The Takeda term of an uncapped extension at a fluid point ON the wall (d_a = 0, continuous
+        scheme): tau [(1 - beta) u_a + beta U_B] -> tau (U_B - d_b du/dn), the limit d_a -> 0 of eq.
+        (12)'s extension, with du/dn = slope_coef . u[slope_idx] + slope_const * U_B (one-sided,
+        through U_B). The rest of the form (and its -u_a) is `add_wall` of `Extension.without_takeda`:
+        for TAK, u_b - u_a = -(u_a - U_B) - d_b du/dn."""
+        self.const += tau * float(w.sum()) * U_B
         wd = float(np.sum(w * d_b))
-        self.add(slope_idx, -wd * np.asarray(slope_coef))
-        self.const += -wd * slope_const * U_B
+        self.add(slope_idx, -(tau * wd) * np.asarray(slope_coef))
+        self.const += -(tau * wd) * slope_const * U_B
 
     def scale(self, factor: float):
         self.vals = [v * factor for v in self.vals]

@@ -191,12 +191,12 @@ def build(p, kernel, ext, scene) -> ColumnOperator:
             else:
                 d_b, d_a, U_B = (xn[sel] - N) * dq, (N - a) * dq, scene.u_top
                 mirror_pos, slope_idx = 2 * N - xn[sel], N - np.arange(1, 4)
-            if ext.singular_at_wall and d_a == 0.0:
-                rb.add_singular_takeda(w[sel], d_b, U_B, slope_idx, _D0[1:] / dq, _D0[0] / dq)
-                continue
+            singular = ext.singular_at_wall and d_a == 0.0  # a node on the wall: Takeda's term is its limit
             mirror = grid.interp(mirror_pos) if ext.k_mirror else None
             shepard = grid.shepard_rows(xn[sel]) if ext.k_shepard else None
-            rb.add_wall(w[sel], ext, d_a, d_b, U_B, mirror, shepard)
+            rb.add_wall(w[sel], ext.without_takeda() if singular else ext, d_a, d_b, U_B, mirror, shepard)
+            if singular:
+                rb.add_singular_takeda(w[sel], ext.takeda, d_b, U_B, slope_idx, _D0[1:] / dq, _D0[0] / dq)
         if ext.renormalise:
             gamma = float(np.sum(om[fluid] * kernel.w1(s[fluid] / grid.hdx))) / grid.hdx
             rb.scale(1.0 / gamma)

@@ -72,18 +72,15 @@ def eulerian_wall_probe(extension: str, p: int, h: float, hdx: float, kernel: st
     depth = (np.arange(int(math.ceil(reach / dx))) + 0.5) * dx
     u = lambda x: u_b + np.asarray(x, dtype=float) ** p  # noqa: E731  (the fluid side, x > 0)
 
-    if ext.takeda:
-        if ext.singular_at_wall:  # lim_{d_a->0} U_B - (d_b/d_a) d_a^p
-            wall = u_b - depth if p == 1 else np.full_like(depth, u_b)
-        else:  # beta capped: u_b - U_B = (1 - beta_max) d_a^p -> 0
-            wall = np.full_like(depth, u_b)
-    else:
-        c_u, c_self, c_m, c_s = ext.pair_coefficients(0.0, depth)
-        shepard = 0.0
-        if ext.k_shepard:
-            w = dx * k.w1((depth[:, None] + x_f[None, :]) / h) / h  # |x_b - x_j| with x_b = -d_b
-            shepard = (w @ u(x_f)) / w.sum(axis=1)
-        wall = u_b + c_u * u_b + c_self * u_b + c_m * u(depth) + c_s * shepard
+    c_u, c_self, c_m, c_s = ext.without_takeda().pair_coefficients(0.0, depth)
+    shepard = 0.0
+    if ext.k_shepard:
+        w = dx * k.w1((depth[:, None] + x_f[None, :]) / h) / h  # |x_b - x_j| with x_b = -d_b
+        shepard = (w @ u(x_f)) / w.sum(axis=1)
+    wall = u_b + c_u * u_b + c_self * u_b + c_m * u(depth) + c_s * shepard
+    if ext.takeda:  # tau [U_B + (1 - beta)(u_a - U_B)], u_a - U_B = d_a^p -> 0
+        # uncapped: (1 - beta) d_a^p -> -d_b d_a^{p-1}, i.e. -d_b for p = 1; capped: 0
+        wall = wall + ext.takeda * (u_b - depth if ext.singular_at_wall and p == 1 else np.full_like(depth, u_b))
 
     lap = 2.0 / h ** 2 * (np.sum(dx * k.f1(x_f / h) / h * (u(x_f) - u_b))
                           + np.sum(dx * k.f1(depth / h) / h * (wall - u_b)))
