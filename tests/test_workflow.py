@@ -25,6 +25,7 @@ import pandas as pd
 import pytest
 import yaml
 
+import sphcore
 from sphcore import io, pipeline
 
 pytestmark = pytest.mark.slow
@@ -247,6 +248,40 @@ def test_slip_fits_table_one_row_per_scheme_and_extension(built):
     # eq. (32) at gradp -4, mu 1.1; the eulerian column at h/dx = 6 sits 3.5 % below it (a dx^2/h^2 effect)
     assert len(asm) == 2 and np.all(np.abs(asm.a_over_eq32 - 1) < 0.05)
     assert np.all(table[table.extension != "ASM"].a_over_eq32.isna())
+
+
+def test_the_plug_in_runs_beside_the_paper_s_extensions_in_every_product(built):
+    """tests/config.ci.yaml's `extensions: {TAKC2: examples/takeda_clamp2.py}` (docs/extensions.md): its run
+    files record the formula, and its rows and curves stand beside U0M's, ASM's and TAK's in the claims
+    matrix, the tables, the speed report and Fig. 17."""
+    from sphcore import extensions, plots
+
+    workdir, _, _ = built
+    example = str(ROOT / "examples" / "takeda_clamp2.py")
+    assert CFG["extensions"] == {"TAKC2": "examples/takeda_clamp2.py"} and extensions.get("TAKC2").module == example
+    mine = [path for path, p in PLAN.runs.items() if p.extension == "TAKC2"]
+    assert {PLAN.runs[p].scheme for p in mine} == {"continuous", "eulerian", "lagrangian"}
+    attrs = io.read(workdir / mine[0]).attrs
+    assert attrs["extension_module"] == example and attrs["extension_beta_max"] == 2.0
+    claims = pd.read_csv(workdir / f"{EXP}/reports/lagrangian_claims.csv", comment="#")
+    for candidate, group in claims.groupby("candidate"):
+        if {"U0M", "ASM", "TAK"} <= set(group.extension) and candidate != "TAKC (the clamp) for TAK":
+            assert (group.extension == "TAKC2").any(), candidate  # R beside the paper's three
+    steady = claims[(claims.extension == "TAKC2") & (claims.label == "lattice") & (claims.estimator == "linear")]
+    assert len(steady) == 2 and np.all(np.isfinite(steady.ratio))  # both h
+    assert "median_TAKC2" in (workdir / f"{EXP}/reports/lagrangian_claims.md").read_text()
+    lap = pd.read_csv(workdir / f"{EXP}/tables/laplacian_boundary.csv", comment="#").set_index(["extension", "p", "h"])
+    # clamped at the wall node, TAKC2 is U0M there (docs/extensions.md), and both schemes meet the closed form
+    assert np.allclose(lap.loc["TAKC2", "truncated"], lap.loc["U0M", "truncated"], rtol=1e-14)
+    assert np.all(np.abs(lap.loc["TAKC2", "continuous_minus_truncated_h2"]) < 1e-12)
+    first = pd.read_csv(workdir / f"{EXP}/tables/first_step_slip.csv", comment="#")
+    assert set(first[first.extension == "TAKC2"].scheme) == {"continuous", "eulerian"}
+    assert np.all(np.isfinite(first[first.extension == "TAKC2"].dv1_over_truncated))
+    speed = pd.read_csv(workdir / f"{EXP}/reports/speed_vs_error.csv", comment="#")
+    assert {"continuous", "eulerian", "lagrangian"} <= set(speed[speed.extension == "TAKC2"].scheme)
+    figure = plots.fig17(sphcore.open_runs(workdir / f"{EXP}/runs"), **PLAN.products["fig17"].options)
+    drawn = [ln for ax in figure.axes for ln in ax.get_lines() if ln.get_color() == plots.ext_style("TAKC2")["color"]]
+    assert len(drawn) >= 2 and all(np.all(np.isfinite(ln.get_ydata())) for ln in drawn)  # both panels
 
 
 def test_all_again_is_a_no_op(built):
