@@ -121,17 +121,24 @@ def discontinuous_wall_laplacian(extension: str, jump: float, h: float, kernel="
                                  support: float = 3.0, dim: int = 2) -> float:
     r"""Wall Laplacian for u = V_B + x^p with V_B - U_B = jump (sec. III.D, eq. (14)).
 
-    From eq. (3): <Lap u>(0) = 2 h^{p-2} K_p - k jump M0 / h^2, with k = 1 for U0M
-    (the wall side sits at U_B) and k = 2 for ASM (the mirror doubles the jump).
-    p = None means u = V_B (a constant), the case of the stability report.
-    The paper prints eq. (14) as h^{p-2} p C_{p-1} + jump M0/h^2; we derive the
-    leading 1/h^2 term with the opposite sign (it must oppose the jump) and the
-    regular term with K_p as in eq. (10).
+    From eq. (3): <Lap u>(0) = <Lap x^p>(0) - k jump M0 / h^2, the first term eq. (10)-(12)'s
+    (:func:`boundary_laplacian`). The affine form at a node on the wall gives the wall side
+    u_b - u_a = -k jump with k = 1 + k_m + k_s + tau (beta_max - 1) (a Shepard average of a
+    constant is the constant): k = 1 for U0M (the wall side sits at U_B), 2 for ASM (the mirror
+    doubles the jump), 1.5 for TAKC; renormalised, the whole divided by C0/2; uncapped Takeda has
+    no value there (eq. 13). p = None means u = V_B (a constant), the case of the stability report.
+    The paper prints eq. (14) as h^{p-2} p C_{p-1} + jump M0/h^2; we derive the leading 1/h^2 term
+    with the opposite sign (it must oppose the jump) and the regular term with K_p as in eq. (10).
     """
+    ext = extensions.get(extension)
     m = moments(kernel, support, dim)
-    k = {"U0M": 1.0, "ASM": 2.0}[extension]
-    regular = 0.0 if p is None else (2.0 * m.M1 / h if p == 1 else 2.0 * h ** (p - 2) * {2: m.K2, 3: m.K3}[p])
-    return regular - k * jump * m.M0 / h ** 2
+    if ext.singular_at_wall:
+        raise ValueError(f"no closed form for extension {extension!r}: uncapped Takeda has no value on the wall "
+                         "node once the profile jumps there (eq. 13)")
+    k = 1.0 + ext.k_mirror + ext.k_shepard + (ext.takeda * (ext.beta_max - 1.0) if ext.takeda else 0.0)
+    regular = 0.0 if p is None else boundary_laplacian(extension, p, h, m)
+    jumped = -k * jump * m.M0 / h ** 2
+    return regular + (jumped / (m.C0 / 2.0) if ext.renormalise else jumped)
 
 
 def wall_laplacian_start(extension: str, gradp: float, mu: float, h: float, kernel="gaussian", *,

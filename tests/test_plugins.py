@@ -98,6 +98,24 @@ def test_the_same_name_with_other_coefficients_is_refused(tmp_path):
         del extensions.REGISTRY["EDITED"]
 
 
+def test_an_installed_package_names_its_plug_ins_in_the_entry_point_group(tmp_path, monkeypatch):
+    """A distribution's entry points ``[sphcore.extensions] EPWALL = ep_wall`` (what `pip install` of a
+    package declaring them writes): found with sphcore, loaded like a --plugin."""
+    write_module(tmp_path, "from sphcore import Extension\n"
+                           "EXTENSION = Extension('EPWALL', 'from a package', k_wall=2.0, k_mirror=1.0)\n", "ep_wall.py")
+    info = tmp_path / "my_walls-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: my-walls\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[sphcore.extensions]\nEPWALL = ep_wall\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert extensions.entry_point_plugins() == {"EPWALL": "ep_wall"}
+    try:
+        extensions.load_plugins(extensions.entry_point_plugins())
+        assert extensions.get("EPWALL").coefficients == extensions.get("ASM").coefficients
+    finally:
+        extensions.REGISTRY.pop("EPWALL", None)
+
+
 # -- the run key and the run file -----------------------------------------------------------------
 #: io.run_key of built-in runs before plug-ins existed (commit 9b35ac5): their keys must not move
 BUILTIN_KEYS = {("continuous", "U0M", 20.0): "9b32f9cb4e", ("continuous", "ADAMI", 20.0): "31af9ad85b",
@@ -310,3 +328,13 @@ def test_the_registry_page_lists_the_built_ins_with_their_coefficients():
     assert "| ASM | k_U = 2, k_m = 1 | antisymmetric mirror / ghost particles (eq. 11) |" in page
     assert "| TAKC | tau = 1, beta_max = 1.5 |" in page and "TAKC2" not in page
     assert "| TAKC2 | tau = 1, beta_max = 2 |" in schemes.describe(["TAKC2"])
+
+
+@pytest.mark.parametrize("name", ["U0M", "ASM", "TAKC", "ADAMI", "TAKC2", "MIXED"])
+def test_eq_14_from_the_coefficients_meets_the_continuous_wall_node_of_a_plug(name):
+    """A uniform u = U_B + jump (the plug scene): the wall node's first Laplacian against eq. (14)'s
+    -k jump M0/h^2, k = 1 + k_m + k_s + tau (beta_max - 1), from the coefficients."""
+    r = sphcore.run(RunParams(scheme="continuous", extension=name, h=1 / 20, hdx=20, scene="plug", u_plug=0.5,
+                              t_max=1e-4))
+    closed = theory.discontinuous_wall_laplacian(name, 0.5, 1 / 20)
+    assert r.lap_wall[0] / r.params.mu == pytest.approx(closed, rel=1e-3 if extensions.get(name).renormalise else 1e-12)

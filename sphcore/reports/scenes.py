@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from .. import io, kernels, plots, scenes, selection, theory, writing
+from .. import extensions, io, kernels, plots, scenes, selection, theory, writing
 from ..schemes import probes
 from . import key
 
@@ -41,12 +41,12 @@ def startup_errors(ds, times=(0.05, 0.1, 0.2)) -> dict:
 def _first_layer_p1(p) -> float:
     """<Lap u> of the continuous operator (the kernel's integral) for the Couette line at the
     eulerian column's first layer, dx/2 from the moving wall, where that column measures its wall
-    value. The near-wall probe takes the extensions without mirror or Shepard points; ASM keeps
-    a line exactly (0); ADAMI has no value here (NaN)."""
-    if p.extension == "ASM":
-        return 0.0
-    if p.extension == "ADAMI":
-        return math.nan
+    value. The near-wall probe takes the extensions without mirror or Shepard points (by their
+    coefficients, plug-ins too): ASM's odd mirror keeps a line exactly (0); any other form with
+    them (ADAMI) has no value here (NaN)."""
+    ext = extensions.get(p.extension)
+    if ext.k_mirror or ext.k_shepard:
+        return 0.0 if ext.coefficients == extensions.get("ASM").coefficients else math.nan
     line = p.replace(scheme="continuous", hdx=max(p.hdx, 20.0))
     x_nodes = np.arange(line.n_cells + 1) * line.dx
     # seen from the bottom wall (U_B = 0) the line rises as U_top x; the top wall sees it fall

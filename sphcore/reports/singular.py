@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .. import io, kernels, plots, selection, theory, writing
+from .. import extensions, io, kernels, plots, selection, theory, writing
 from ..schemes import probes
 
 DISTANCES = np.geomspace(1e-4, 1.0, 17)  # d_a / h
@@ -33,7 +33,8 @@ def singular_table(datasets) -> pd.DataFrame:
         p = io.run_params(ds.attrs)
         m = kernels.moments(kernels.make(p.kernel, p.kernel_dim, p.support))
         regular = theory.wall_laplacian_start(p.extension, p.gradp, p.mu, p.h, m)
-        gamma = m.C0 / 2.0 if p.extension == "TAKR" else 1.0  # TAKR: divided by the half kernel at the wall
+        # renormalised (TAKR): divided by the half kernel at the wall
+        gamma = m.C0 / 2.0 if extensions.get(p.extension).renormalise else 1.0
         for step in (0, 1):
             u = ds["u"].values[step]
             v = float(u[0])  # the wall node: U_B = 0
