@@ -176,9 +176,15 @@ def is_plugin(name: str) -> bool:
     return name not in BUILTIN
 
 
+#: the folder of the checkout sphcore is imported from: a relative .py path not in the working
+#: directory is read from here (examples/takeda_clamp2.py), so that the same text names the same
+#: file from any working directory and from a moved checkout (the pipeline's run commands carry it)
+CHECKOUT = pathlib.Path(__file__).resolve().parents[1]
+
+
 def load_plugin(name: str, module: str) -> Extension:
-    """Import `module` (a dotted module name importable on sys.path, or the path of a .py file,
-    relative to the working directory or absolute), take its ``EXTENSION`` and register it as
+    """Import `module` (a dotted module name importable on sys.path, or the path of a .py file:
+    absolute, or relative to the working directory, else to :data:`CHECKOUT`), take its ``EXTENSION`` and register it as
     `name`; loading the same plug-in again is a no-op. ValueError, one line naming the bad value,
     for a module that cannot be imported, defines no EXTENSION of type Extension, names another
     extension, or takes a built-in's name."""
@@ -202,8 +208,11 @@ def _import(name: str, module: str):
     try:
         if module.endswith(".py"):
             path = pathlib.Path(module)
+            if not path.is_absolute() and not path.is_file():
+                path = CHECKOUT / module
             if not path.is_file():
-                raise ValueError(f"plug-in {name}: module file {module!r} not found (from {pathlib.Path.cwd()})")
+                raise ValueError(f"plug-in {name}: module file {module!r} not found (in {pathlib.Path.cwd()} "
+                                 f"nor in {CHECKOUT})")
             spec = importlib.util.spec_from_file_location(f"sphcore_plugin_{name}", path)
             mod = importlib.util.module_from_spec(spec)
             spec.loader.exec_module(mod)

@@ -195,22 +195,17 @@ def expanded_size(value, key: str = "config", memo: dict | None = None, open_: s
 
 
 def plugins(config: dict) -> dict:
-    """{name: module} of a config's ``extensions`` (its plug-ins, docs/extensions.md), a relative .py
-    path resolved against the working directory, else the workflow's folder (ROOT): absolute, so
-    that every job, on any node and in any folder, imports the same file. ConfigError for a value
-    that is no mapping of names to text."""
+    """{name: module} of a config's ``extensions`` (its plug-ins, docs/extensions.md), as written:
+    `extensions.load_plugin` reads a relative .py path from the working directory, else from the
+    checkout, in this process and in every job. ConfigError for a value that is no mapping of names
+    to text."""
     given = config.get("extensions", {}) if isinstance(config, dict) else {}
     if not isinstance(given, dict):
         fail("extensions", f"{given!r} is not a mapping of NAME: module")
-    out = {}
     for name, module in given.items():
         if not isinstance(module, str) or not module.strip():
             fail(f"extensions.{name}", f"{module!r} is not a module name or a .py path")
-        if module.endswith(".py") and not os.path.isabs(module):
-            here = pathlib.Path(module).resolve()
-            module = str(here if here.is_file() else ROOT / module)
-        out[name] = module
-    return out
+    return dict(given)
 
 
 def load_plugins(config: dict) -> None:

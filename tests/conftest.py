@@ -3,8 +3,6 @@ session's end prints what tests recorded as `summary` (record_property), also un
 the longest files are collected first, so that `make test`'s two workers start on them."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -36,9 +34,10 @@ def fake_result(scheme="eulerian", extension="ASM", h=1 / 20, hdx=2.0, n_t=3, n_
 
 
 #: the plug-ins the registry-wide tests run beside the built-ins: the worked example of
-#: docs/extensions.md, loaded by its path, and one with every term of the affine form (tests/mixed_wall.py),
+#: docs/extensions.md, loaded by its path as tests/config.ci.yaml names it (found from any working
+#: directory: `extensions.CHECKOUT`), and one with every term of the affine form (tests/mixed_wall.py),
 #: loaded by its module name
-PLUGINS = {"TAKC2": str(Path(__file__).parents[1] / "examples" / "takeda_clamp2.py"), "MIXED": "mixed_wall"}
+PLUGINS = {"TAKC2": "examples/takeda_clamp2.py", "MIXED": "mixed_wall"}
 
 
 def every_extension() -> list:

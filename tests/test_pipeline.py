@@ -49,8 +49,7 @@ def test_argv_is_the_inverse_of_the_cli(plan):
         assert RunParams(**fields) == p.replace(threads=1) and args.out == path
         if extensions.is_plugin(p.extension):
             plugins += 1
-            assert vars(args)["plugin"] == [(p.extension, extensions.get(p.extension).module)]
-            assert Path(extensions.get(p.extension).module).is_absolute()
+            assert vars(args)["plugin"] == [(p.extension, CI["extensions"][p.extension])]  # as the config says
         else:
             assert "plugin" not in vars(args)
     assert plugins > 0

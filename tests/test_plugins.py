@@ -17,7 +17,7 @@ from sphcore.schemes import probes
 from conftest import PLUGINS  # tests/ is on sys.path (pytest imports conftest.py from there)
 
 ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = str(ROOT / "examples" / "takeda_clamp2.py")
+EXAMPLE = PLUGINS["TAKC2"]  # examples/takeda_clamp2.py, as tests/config.ci.yaml names it
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -283,13 +283,23 @@ def test_an_unloaded_plug_in_in_a_sweep_is_refused_naming_the_key():
         pipeline.load(config)
 
 
-def test_the_config_path_is_found_from_any_working_directory(tmp_path, monkeypatch):
+def test_a_relative_path_is_read_from_the_working_directory_else_from_the_checkout(tmp_path, monkeypatch):
+    """The same text names the example from any working directory (Snakemake's --directory, a moved
+    checkout: the run commands carry the config's text, so no job reruns for the move); a file of that
+    name in the working directory comes first."""
     monkeypatch.chdir(tmp_path)
-    assert pipeline.plugins({"extensions": {"TAKC2": "examples/takeda_clamp2.py"}}) == {"TAKC2": EXAMPLE}
-    (tmp_path / "examples").mkdir()
-    here = write_module(tmp_path / "examples", "", "takeda_clamp2.py")
-    assert pipeline.plugins({"extensions": {"TAKC2": "examples/takeda_clamp2.py"}}) == {"TAKC2": here}
-    assert pipeline.plugins({"extensions": {"X": "mypkg.mywall"}}) == {"X": "mypkg.mywall"}
+    original = extensions.REGISTRY.pop("TAKC2")
+    try:
+        assert extensions.load_plugin("TAKC2", "examples/takeda_clamp2.py").beta_max == 2.0
+        (tmp_path / "examples").mkdir()
+        write_module(tmp_path / "examples", "from sphcore import Extension\n"
+                                            "EXTENSION = Extension('TAKC2', 'mine', takeda=1.0, beta_max=3.0)\n",
+                     "takeda_clamp2.py")
+        extensions.REGISTRY.pop("TAKC2")
+        assert extensions.load_plugin("TAKC2", "examples/takeda_clamp2.py").beta_max == 3.0
+    finally:
+        extensions.REGISTRY["TAKC2"] = original
+    assert pipeline.plugins({"extensions": {"X": "mypkg.mywall", "Y": "y.py"}}) == {"X": "mypkg.mywall", "Y": "y.py"}
 
 
 def test_the_worked_example_config_plans_the_battery_with_the_plug_in():

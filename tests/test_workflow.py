@@ -257,8 +257,8 @@ def test_the_plug_in_runs_beside_the_paper_s_extensions_in_every_product(built):
     from sphcore import extensions, plots
 
     workdir, _, _ = built
-    example = str(ROOT / "examples" / "takeda_clamp2.py")
-    assert CFG["extensions"] == {"TAKC2": "examples/takeda_clamp2.py"} and extensions.get("TAKC2").module == example
+    example = "examples/takeda_clamp2.py"  # read from the checkout (extensions.CHECKOUT), whatever the working directory
+    assert CFG["extensions"] == {"TAKC2": example} and extensions.get("TAKC2").module == example
     mine = [path for path, p in PLAN.runs.items() if p.extension == "TAKC2"]
     assert {PLAN.runs[p].scheme for p in mine} == {"continuous", "eulerian", "lagrangian"}
     attrs = io.read(workdir / mine[0]).attrs
@@ -267,7 +267,8 @@ def test_the_plug_in_runs_beside_the_paper_s_extensions_in_every_product(built):
     for candidate, group in claims.groupby("candidate"):
         if {"U0M", "ASM", "TAK"} <= set(group.extension) and candidate != "TAKC (the clamp) for TAK":
             assert (group.extension == "TAKC2").any(), candidate  # R beside the paper's three
-    steady = claims[(claims.extension == "TAKC2") & (claims.label == "lattice") & (claims.estimator == "linear")]
+    steady = claims[(claims.extension == "TAKC2") & (claims.candidate == "the paper's setting: rows, h/dx = 2")
+                    & (claims.estimator == "linear")]
     assert len(steady) == 2 and np.all(np.isfinite(steady.ratio))  # both h
     assert "median_TAKC2" in (workdir / f"{EXP}/reports/lagrangian_claims.md").read_text()
     lap = pd.read_csv(workdir / f"{EXP}/tables/laplacian_boundary.csv", comment="#").set_index(["extension", "p", "h"])
@@ -337,8 +338,8 @@ def _config(tmp_path, cfg, name="edited.yaml") -> Path:
 
 
 def test_adding_an_h_makes_only_the_new_runs_and_what_reads_them(built, tmp_path):
-    """One more h in the continuous grid: its six runs (U0M, ASM, TAK, TAKR by euler; U0M, ASM by
-    steady) in the two jobs of those integrators, the three products that read the grid at every
+    """One more h in the continuous grid: its eight runs (U0M, ASM, TAK, TAKR, TAKC2 by euler; U0M, ASM,
+    TAKC2 by steady) in the two jobs of those integrators, the three products that read the grid at every
     h, the manifest; no other run, and not the figures of fixed h lists. Reverting remakes no run:
     the products that read the extra runs are drawn again without them."""
     workdir, _, _ = built
@@ -346,7 +347,7 @@ def test_adding_an_h_makes_only_the_new_runs_and_what_reads_them(built, tmp_path
     more["continuous"]["h"] = more["continuous"]["h"] + ["1/12"]  # a list of its own (the YAML anchor is shared)
     plan = pipeline.load(more)
     new = set(plan.runs) - set(PLAN.runs)
-    assert len(new) == 6 and {plan.runs[p].h for p in new} == {1 / 12} and set(PLAN.runs) < set(plan.runs)
+    assert len(new) == 8 and {plan.runs[p].h for p in new} == {1 / 12} and set(PLAN.runs) < set(plan.runs)
     readers = {n for n, p in plan.products.items() if set(p.inputs) & new}
     assert readers == {"speed_vs_error", "first_step_slip", "slip_fits"}
     expected = {"runs_continuous_euler": 1, "runs_continuous_steady": 1, "manifest": 1, "all": 1,
@@ -755,7 +756,7 @@ def test_editing_plot_code_reruns_products_not_simulations(built, tmp_path):
     clone.mkdir()
     for part in ("Snakefile", "config.yaml"):
         shutil.copy2(ROOT / part, clone / part)
-    for part in ("workflow", "sphcore"):
+    for part in ("workflow", "sphcore", "examples"):  # examples/: the tiny config's plug-in
         shutil.copytree(ROOT / part, clone / part, ignore=ignore, copy_function=shutil.copy2)
     with open(clone / "sphcore" / "plots.py", "a") as f:
         f.write("\n# an edit to the plotting code\n")
