@@ -25,7 +25,6 @@ import pandas as pd
 import pytest
 import yaml
 
-import sphcore
 from sphcore import io, pipeline
 
 pytestmark = pytest.mark.slow
@@ -254,7 +253,7 @@ def test_the_plug_in_runs_beside_the_paper_s_extensions_in_every_product(built):
     """tests/config.ci.yaml's `extensions: {TAKC2: examples/takeda_clamp2.py}` (docs/extensions.md): its run
     files record the formula, and its rows and curves stand beside U0M's, ASM's and TAK's in the claims
     matrix, the tables, the speed report and Fig. 17."""
-    from sphcore import extensions, plots
+    from sphcore import extensions, plots, selection
 
     workdir, _, _ = built
     example = "examples/takeda_clamp2.py"  # read from the checkout (extensions.CHECKOUT), whatever the working directory
@@ -280,7 +279,8 @@ def test_the_plug_in_runs_beside_the_paper_s_extensions_in_every_product(built):
     assert np.all(np.isfinite(first[first.extension == "TAKC2"].dv1_over_truncated))
     speed = pd.read_csv(workdir / f"{EXP}/reports/speed_vs_error.csv", comment="#")
     assert {"continuous", "eulerian", "lagrangian"} <= set(speed[speed.extension == "TAKC2"].scheme)
-    figure = plots.fig17(sphcore.open_runs(workdir / f"{EXP}/runs"), **PLAN.products["fig17"].options)
+    fig17 = PLAN.products["fig17"]
+    figure = plots.fig17(selection.load_runs([workdir / p for p in fig17.inputs]), **fig17.options)
     drawn = [ln for ax in figure.axes for ln in ax.get_lines() if ln.get_color() == plots.ext_style("TAKC2")["color"]]
     assert len(drawn) >= 2 and all(np.all(np.isfinite(ln.get_ydata())) for ln in drawn)  # both panels
 
@@ -363,7 +363,7 @@ def test_adding_an_h_makes_only_the_new_runs_and_what_reads_them(built, tmp_path
     back = snakemake(workdir, "all", "-n", "-p")
     assert job_counts(_out(back)) == {"manifest": 1, "all": 1, **{n: 1 for n in readers}} and not made_runs(_out(back))
     assert snakemake(workdir, "all", "-j2").returncode == 0
-    with pytest.warns(io.StaleRunsWarning, match="left out 6 run file"):  # the extra runs: kept, not read
+    with pytest.warns(io.StaleRunsWarning, match="left out 8 run file"):  # the extra runs: kept, not read
         assert io.open_runs(workdir / EXP / "runs").sizes["run"] == len(PLAN.runs)
 
 
