@@ -271,6 +271,7 @@ def test_the_plug_in_runs_beside_the_paper_s_extensions_in_every_product(built):
     assert len(steady) == 2 and np.all(np.isfinite(steady.ratio))  # both h
     assert "median_TAKC2" in (workdir / f"{EXP}/reports/lagrangian_claims.md").read_text()
     lap = pd.read_csv(workdir / f"{EXP}/tables/laplacian_boundary.csv", comment="#").set_index(["extension", "p", "h"])
+    lap = lap.sort_index()
     # clamped at the wall node, TAKC2 is U0M there (docs/extensions.md), and both schemes meet the closed form
     assert np.allclose(lap.loc["TAKC2", "truncated"], lap.loc["U0M", "truncated"], rtol=1e-14)
     assert np.all(np.abs(lap.loc["TAKC2", "continuous_minus_truncated_h2"]) < 1e-12)
