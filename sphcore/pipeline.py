@@ -220,9 +220,35 @@ def expanded_size(value, key: str = "config", memo: dict | None = None, open_: s
     return memo[id(value)]
 
 
+def plugins(config: dict) -> dict:
+    """{name: module} of a config's ``extensions`` (its plug-ins, docs/extensions.md), as written:
+    `extensions.load_plugin` reads a relative .py path from the working directory, else from the
+    checkout, in this process and in every job. ConfigError for a value that is no mapping of names
+    to text."""
+    given = config.get("extensions", {}) if isinstance(config, dict) else {}
+    if not isinstance(given, dict):
+        fail("extensions", f"{given!r} is not a mapping of NAME: module")
+    for name, module in given.items():
+        if not isinstance(module, str) or not module.strip():
+            fail(f"extensions.{name}", f"{module!r} is not a module name or a .py path")
+    return dict(given)
+
+
+def load_plugins(config: dict) -> None:
+    """Register a config's plug-ins (:func:`plugins`): ConfigError naming the bad one, before any job."""
+    for name, module in plugins(config).items():
+        try:
+            extensions.load_plugin(str(name), module)
+        except ValueError as exc:
+            fail(f"extensions.{name}", str(exc))
+
+
 def validate(config: dict) -> dict:
-    """A copy of `config` checked against the schema, with its defaults filled in."""
+    """A copy of `config` checked against the schema, with its defaults filled in; its plug-ins
+    (``extensions``) are loaded first, so that its sweeps may name them."""
     import jsonschema
+
+    load_plugins(config)
 
     size = expanded_size(config)
     if size > MAX_CONFIG_VALUES:

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
+from . import extensions, kernels
 
 #: the constants the paper prints after eq. (9), those of the untruncated Gaussian
 PAPER = kernels.untruncated_moments()
@@ -53,22 +53,39 @@ def moments(kernel="gaussian", support: float = 3.0, dim: int = 2) -> kernels.Mo
 def boundary_laplacian(extension: str, p: int, h: float, kernel="gaussian", *, support: float = 3.0,
                        dim: int = 2) -> float:
     """Eq. (10)-(12): <Lap u>(x', 0), the kernel Laplacian at the wall of u = U_B + x_d^p (p = 1, 2,
-    3) for the wall condition `extension` (U0M, ASM, TAK, TAKR), in 1/m^(2-p)."""
+    3) for the wall condition `extension` (a registered name, plug-ins too), in 1/m^(2-p).
+
+    From the affine form (`sphcore.extensions`) at a node on the wall (d_a -> 0, u_a = U_B): the
+    fluid half gives f_p = 2 M1/h (p = 1), 2 h^{p-2} K_p (p >= 2), U0M's value; the mirror term
+    takes k_m of it back (ASM's ghost is the odd image), and uncapped Takeda's -(d_b/d_a)(u_a - U_B)
+    tends to the linear continuation -d_b for p = 1 (tau f_1 back) and to 0 for p >= 2 (a clamp
+    beta_max < inf gives 0 for every p: U0M's value); renormalise divides by Gamma(0) = C0/2:
+
+        <Lap u>(0) = [(1 - k_m) f_p - tau [beta_max = inf, p = 1] f_1] / (C0/2 if renormalised)
+
+    ValueError (no closed form) for a Shepard term, whose value depends on the whole field, or a
+    form that does not keep a constant u = U_B (k_U - k_m - k_s + tau != 1)."""
+    ext = extensions.get(extension)
     m = moments(kernel, support, dim)
     if p < 1:
         raise ValueError(f"p must be >= 1, got {p}")
-    half = {2: m.K2, 3: m.K3}
     if p > 3:
         raise ValueError("moments are tabulated up to p = 3")
-    value_p = 2.0 * h ** (p - 2) * half[p] if p >= 2 else None
-    if extension == "U0M":
-        return 2.0 * m.M1 / h if p == 1 else value_p
-    if extension == "ASM":
-        return 0.0
-    if extension in ("TAK", "TAKR"):
-        v = 0.0 if p == 1 else value_p
-        return v / (m.C0 / 2.0) if extension == "TAKR" else v
-    raise ValueError(f"no closed form for extension {extension!r}")
+    why = closed_form_missing(ext)
+    if why:
+        raise ValueError(f"no closed form for extension {extension!r}: {why}")
+    fluid = 2.0 * m.M1 / h if p == 1 else 2.0 * h ** (p - 2) * {2: m.K2, 3: m.K3}[p]
+    value = (1.0 - ext.k_mirror) * fluid - (ext.takeda * fluid if ext.singular_at_wall and p == 1 else 0.0)
+    return value / (m.C0 / 2.0) if ext.renormalise else value
+
+
+def closed_form_missing(ext) -> str | None:
+    """Why eq. (10)-(12)'s closed form (:func:`boundary_laplacian`) does not reach an Extension, or None."""
+    if ext.k_shepard:
+        return "its Shepard average depends on the whole field"
+    if ext.k_wall - ext.k_mirror - ext.k_shepard + ext.takeda != 1.0:
+        return "it does not keep a constant velocity u = U_B (k_U - k_m - k_s + tau != 1)"
+    return None
 
 
 def boundary_laplacian_printed(extension: str, p: int, h: float) -> float:
@@ -104,17 +121,24 @@ def discontinuous_wall_laplacian(extension: str, jump: float, h: float, kernel="
                                  support: float = 3.0, dim: int = 2) -> float:
     r"""Wall Laplacian for u = V_B + x^p with V_B - U_B = jump (sec. III.D, eq. (14)).
 
-    From eq. (3): <Lap u>(0) = 2 h^{p-2} K_p - k jump M0 / h^2, with k = 1 for U0M
-    (the wall side sits at U_B) and k = 2 for ASM (the mirror doubles the jump).
-    p = None means u = V_B (a constant), the case of the stability report.
-    The paper prints eq. (14) as h^{p-2} p C_{p-1} + jump M0/h^2; we derive the
-    leading 1/h^2 term with the opposite sign (it must oppose the jump) and the
-    regular term with K_p as in eq. (10).
+    From eq. (3): <Lap u>(0) = <Lap x^p>(0) - k jump M0 / h^2, the first term eq. (10)-(12)'s
+    (:func:`boundary_laplacian`). The affine form at a node on the wall gives the wall side
+    u_b - u_a = -k jump with k = 1 + k_m + k_s + tau (beta_max - 1) (a Shepard average of a
+    constant is the constant): k = 1 for U0M (the wall side sits at U_B), 2 for ASM (the mirror
+    doubles the jump), 1.5 for TAKC; renormalised, the whole divided by C0/2; uncapped Takeda has
+    no value there (eq. 13). p = None means u = V_B (a constant), the case of the stability report.
+    The paper prints eq. (14) as h^{p-2} p C_{p-1} + jump M0/h^2; we derive the leading 1/h^2 term
+    with the opposite sign (it must oppose the jump) and the regular term with K_p as in eq. (10).
     """
+    ext = extensions.get(extension)
     m = moments(kernel, support, dim)
-    k = {"U0M": 1.0, "ASM": 2.0}[extension]
-    regular = 0.0 if p is None else (2.0 * m.M1 / h if p == 1 else 2.0 * h ** (p - 2) * {2: m.K2, 3: m.K3}[p])
-    return regular - k * jump * m.M0 / h ** 2
+    if ext.singular_at_wall:
+        raise ValueError(f"no closed form for extension {extension!r}: uncapped Takeda has no value on the wall "
+                         "node once the profile jumps there (eq. 13)")
+    k = 1.0 + ext.k_mirror + ext.k_shepard + (ext.takeda * (ext.beta_max - 1.0) if ext.takeda else 0.0)
+    regular = 0.0 if p is None else boundary_laplacian(extension, p, h, m)
+    jumped = -k * jump * m.M0 / h ** 2
+    return regular + (jumped / (m.C0 / 2.0) if ext.renormalise else jumped)
 
 
 def wall_laplacian_start(extension: str, gradp: float, mu: float, h: float, kernel="gaussian", *,

@@ -173,6 +173,43 @@ def test_slip_fits_table_one_row_per_scheme_and_extension(built):
     assert np.all(table[table.extension != "ASM"].a_over_eq32.isna())
 
 
+def test_the_plug_in_runs_beside_the_paper_s_extensions_in_every_product(built):
+    """tests/config.ci.yaml's `extensions: {TAKC2: examples/takeda_clamp2.py}` (docs/extensions.md): its run
+    files record the formula, and its rows and curves stand beside U0M's, ASM's and TAK's in the claims
+    matrix, the tables, the speed report and Fig. 17."""
+    from sphcore import extensions, plots, selection
+
+    workdir, _, _ = built
+    example = "examples/takeda_clamp2.py"  # read from the checkout (extensions.CHECKOUT), whatever the working directory
+    assert CFG["extensions"] == {"TAKC2": example} and extensions.get("TAKC2").module == example
+    mine = [path for path, p in PLAN.runs.items() if p.extension == "TAKC2"]
+    assert {PLAN.runs[p].scheme for p in mine} == {"continuous", "eulerian", "lagrangian"}
+    attrs = io.read(workdir / mine[0]).attrs
+    assert attrs["extension_module"] == example and attrs["extension_beta_max"] == 2.0
+    claims = pd.read_csv(workdir / f"{EXP}/reports/lagrangian_claims.csv", comment="#")
+    for candidate, group in claims.groupby("candidate"):
+        if {"U0M", "ASM", "TAK"} <= set(group.extension) and candidate != "TAKC (the clamp) for TAK":
+            assert (group.extension == "TAKC2").any(), candidate  # R beside the paper's three
+    steady = claims[(claims.extension == "TAKC2") & (claims.candidate == "the paper's setting: rows, h/dx = 2")
+                    & (claims.estimator == "linear")]
+    assert len(steady) == 2 and np.all(np.isfinite(steady.ratio))  # both h
+    assert "median_TAKC2" in (workdir / f"{EXP}/reports/lagrangian_claims.md").read_text()
+    lap = pd.read_csv(workdir / f"{EXP}/tables/laplacian_boundary.csv", comment="#").set_index(["extension", "p", "h"])
+    lap = lap.sort_index()
+    # clamped at the wall node, TAKC2 is U0M there (docs/extensions.md), and both schemes meet the closed form
+    assert np.allclose(lap.loc["TAKC2", "truncated"], lap.loc["U0M", "truncated"], rtol=1e-14)
+    assert np.all(np.abs(lap.loc["TAKC2", "continuous_minus_truncated_h2"]) < 1e-12)
+    first = pd.read_csv(workdir / f"{EXP}/tables/first_step_slip.csv", comment="#")
+    assert set(first[first.extension == "TAKC2"].scheme) == {"continuous", "eulerian"}
+    assert np.all(np.isfinite(first[first.extension == "TAKC2"].dv1_over_truncated))
+    speed = pd.read_csv(workdir / f"{EXP}/reports/speed_vs_error.csv", comment="#")
+    assert {"continuous", "eulerian", "lagrangian"} <= set(speed[speed.extension == "TAKC2"].scheme)
+    fig17 = PLAN.products["fig17"]
+    figure = plots.fig17(selection.load_runs([workdir / p for p in fig17.inputs]), **fig17.options)
+    drawn = [ln for ax in figure.axes for ln in ax.get_lines() if ln.get_color() == plots.ext_style("TAKC2")["color"]]
+    assert len(drawn) >= 2 and all(np.all(np.isfinite(ln.get_ydata())) for ln in drawn)  # both panels
+
+
 def test_all_again_is_a_no_op(built):
     """... and reads no run file the build left settled: the build verified its run files at its
     end (the Snakefile's onsuccess), so their folders' verification records hold them."""
@@ -220,8 +257,8 @@ def test_deleting_one_run_makes_that_run_and_what_reads_it(built):
 
 
 def test_adding_an_h_makes_only_the_new_runs_and_what_reads_them(built, tmp_path):
-    """One more h in the continuous grid: its six runs (U0M, ASM, TAK, TAKR by euler; U0M, ASM by
-    steady) in the two jobs of those integrators, the three products that read the grid at every
+    """One more h in the continuous grid: its eight runs (U0M, ASM, TAK, TAKR, TAKC2 by euler; U0M, ASM,
+    TAKC2 by steady) in the two jobs of those integrators, the three products that read the grid at every
     h, the manifest; no other run, and not the figures of fixed h lists. Reverting remakes no run:
     the products that read the extra runs are drawn again without them."""
     workdir, _, _ = built
@@ -229,7 +266,7 @@ def test_adding_an_h_makes_only_the_new_runs_and_what_reads_them(built, tmp_path
     more["continuous"]["h"] = more["continuous"]["h"] + ["1/12"]  # a list of its own (the YAML anchor is shared)
     plan = pipeline.load(more)
     new = set(plan.runs) - set(PLAN.runs)
-    assert len(new) == 6 and {plan.runs[p].h for p in new} == {1 / 12} and set(PLAN.runs) < set(plan.runs)
+    assert len(new) == 8 and {plan.runs[p].h for p in new} == {1 / 12} and set(PLAN.runs) < set(plan.runs)
     readers = {n for n, p in plan.products.items() if set(p.inputs) & new}
     assert readers == {"speed_vs_error", "first_step_slip", "slip_fits"}
     expected = {"runs_continuous_euler": 1, "runs_continuous_steady": 1, "manifest": 1, "all": 1,
@@ -245,7 +282,7 @@ def test_adding_an_h_makes_only_the_new_runs_and_what_reads_them(built, tmp_path
     back = snakemake(workdir, "all", "-n", "-p")
     assert job_counts(output_of(back)) == {"manifest": 1, "all": 1, **{n: 1 for n in readers}} and not made_runs(output_of(back))
     assert snakemake(workdir, "all", "-j2").returncode == 0
-    with pytest.warns(io.StaleRunsWarning, match="left out 6 run file"):  # the extra runs: kept, not read
+    with pytest.warns(io.StaleRunsWarning, match="left out 8 run file"):  # the extra runs: kept, not read
         assert io.open_runs(workdir / EXP / "runs").sizes["run"] == len(PLAN.runs)
 
 
@@ -471,7 +508,7 @@ def test_editing_plot_code_reruns_products_not_simulations(built, tmp_path):
     clone.mkdir()
     for part in ("Snakefile", "config.yaml"):
         shutil.copy2(ROOT / part, clone / part)
-    for part in ("workflow", "sphcore"):
+    for part in ("workflow", "sphcore", "examples"):  # examples/: the tiny config's plug-in
         shutil.copytree(ROOT / part, clone / part, ignore=ignore, copy_function=shutil.copy2)
     with open(clone / "sphcore" / "plots.py", "a") as f:
         f.write("\n# an edit to the plotting code\n")

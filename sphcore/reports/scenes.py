@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from .. import io, kernels, plots, scenes, selection, theory, writing
+from .. import extensions, io, kernels, plots, scenes, selection, theory, writing
 from ..schemes import probes
 from . import key
 
@@ -41,12 +41,12 @@ def startup_errors(ds, times=(0.05, 0.1, 0.2)) -> dict:
 def _first_layer_p1(p) -> float:
     """<Lap u> of the continuous operator (the kernel's integral) for the Couette line at the
     eulerian column's first layer, dx/2 from the moving wall, where that column measures its wall
-    value. The near-wall probe takes the extensions without mirror or Shepard points; ASM keeps
-    a line exactly (0); ADAMI has no value here (NaN)."""
-    if p.extension == "ASM":
-        return 0.0
-    if p.extension == "ADAMI":
-        return math.nan
+    value. The near-wall probe takes the extensions without mirror or Shepard points (by their
+    coefficients, plug-ins too): ASM's odd mirror keeps a line exactly (0); any other form with
+    them (ADAMI) has no value here (NaN)."""
+    ext = extensions.get(p.extension)
+    if ext.k_mirror or ext.k_shepard:
+        return 0.0 if ext.coefficients == extensions.get("ASM").coefficients else math.nan
     line = p.replace(scheme="continuous", hdx=max(p.hdx, 20.0))
     x_nodes = np.arange(line.n_cells + 1) * line.dx
     # seen from the bottom wall (U_B = 0) the line rises as U_top x; the top wall sees it fall
@@ -129,8 +129,8 @@ def plot_startup(datasets, table: pd.DataFrame, show=("eulerian", "ASM"), marker
     b.set_xlabel("h (m)")
     b.set_ylabel(r"$\max|u-u_{series}|/\max u^*$ at t = 0.1 s")
     plots.panel_title(b, "b", "error against the Morris series at t = 0.1 s")
-    exts = [e for e in plots.EXT_COLORS if e in set(table["extension"])]
-    ext_handles = [plt.Line2D([], [], ls="none", color=plots.EXT_COLORS[e], marker=plots.EXT_MARKERS[e],
+    exts = plots.ordered_extensions(table["extension"])
+    ext_handles = [plt.Line2D([], [], ls="none", color=plots.ext_style(e)["color"], marker=plots.ext_style(e)["marker"],
                               mec=plots.ext_style(e)["mec"], label=plots.ext_label(e)) for e in exts]
     hdx = table.groupby("scheme")["hdx"].unique()
     scheme_handles = [plt.Line2D([], [], color="0.3", marker="o", **{"mfc": "0.3", **SCHEME_LOOK[sc]},
@@ -205,8 +205,9 @@ def plot_couette(datasets, table: pd.DataFrame):
     plots.panel_title(b, "b", "slip at the moving wall at the final state:\n" + "; ".join(
         f"{STATE_NAMES.get(st, st)}: {', '.join(sorted(exts))}" for st, exts in states.items()))
     b.grid(True, which="both", alpha=0.3)
-    exts = [e for e in plots.EXT_COLORS if e in set(table["extension"])]
-    handles = [plt.Line2D([], [], color=plots.EXT_COLORS[e], ls=plots.ext_style(e)["ls"], marker=plots.EXT_MARKERS[e],
+    exts = plots.ordered_extensions(table["extension"])
+    handles = [plt.Line2D([], [], color=plots.ext_style(e)["color"], ls=plots.ext_style(e)["ls"],
+                          marker=plots.ext_style(e)["marker"],
                           mfc="white", label=plots.ext_label(e)) for e in exts]
     handles += [plt.Line2D([], [], color="k", ls=plots.SCHEME_LINES["continuous"], marker="o", label="continuous: "
                            "line (a), dotted, small filled (b)"),
