@@ -256,12 +256,6 @@ def _bad(edit):
     return bad
 
 
-def _bad(edit):
-    bad = copy.deepcopy(CI)
-    edit(bad)
-    return bad
-
-
 def _bomb(levels: int) -> dict:
     """What yaml.safe_load makes of `l{i}: &l{i} [*l{i-1}, ... 9 times]`: shared lists, 9**levels values."""
     level = list(range(9))

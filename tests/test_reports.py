@@ -5,8 +5,6 @@ import pytest
 
 import sphcore
 from sphcore import RunParams, io, plots
-import pandas as pd
-
 from sphcore.reports import claims, scenes, speed, stability, tak
 
 
