@@ -705,6 +705,12 @@ class Plan:
         """The `python -m sphcore run` arguments of one run file (shell-quoted, one string)."""
         return shlex.join(cli.argv(self.runs[path]) + [f"--out={path}"])
 
+    def argvs(self, paths):
+        """A Snakemake params function: the `argv` of each of `paths`, made only for a job that
+        Snakemake puts in its DAG (a look at a complete tree never builds the command lines of the
+        runs it does not need)."""
+        return lambda wildcards: [self.argv(path) for path in paths]
+
     def outputs(self) -> list[str]:
         """Every file `snakemake all` makes: the grid runs, the manifest and every product's outputs
         and runs, but those of the products made on demand (and the runs only they read)."""

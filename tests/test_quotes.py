@@ -113,10 +113,13 @@ def test_a_bad_root_is_one_line_and_exit_2(tmp_path, case, capsys):
     assert err.startswith("quotes: ") and "\n" not in err and "Traceback" not in err, err
 
 
-def test_a_rerun_on_a_slower_machine_rewrites_no_prose(tmp_path):
+def test_a_rerun_on_a_slower_machine_rewrites_no_prose(tmp_path, monkeypatch):
     """Timing quotes (quotes.TIMINGS) stay as they are while every time is within TIMING_FACTOR of
     the results' (the test above: 3 times slower is stale)."""
     root = _copy(tmp_path)
+    with monkeypatch.context() as exact:  # every quote as these results make it, the timings to the digit
+        exact.setattr(quotes, "TIMINGS", set())
+        quotes.write(root)
     csv = root / "results" / "paper" / "reports" / "speed_vs_error.csv"
     head, body = csv.read_text().split("\n", 1)
     table = pd.read_csv(csv, comment="#")

@@ -143,11 +143,13 @@ def test_startup_error_against_the_morris_series_is_small_and_shrinks_with_h(tmp
 
 
 def test_startup_errors_are_nan_for_snapshots_never_reached(tmp_path):
-    p = RunParams(scheme="continuous", extension="TAK", h=1 / 20, hdx=6, scene="poiseuille_startup",
+    """A start-up whose loose stop rule (tol = 9 Pa/m against |gradP| = 9.8) ends it at t = 0.04 s,
+    before its snapshot at 0.05 s (a first-step-only run takes no snapshot times at all)."""
+    p = RunParams(scheme="continuous", extension="ASM", h=1 / 20, hdx=6, scene="poiseuille_startup", tol=9.0,
                   snapshot_times=(0.05,))
-    io.write(sphcore.run(p), tmp_path / "s.nc")
-    row = scenes.startup_errors(io.read(tmp_path / "s.nc"))
-    assert row["stop_reason"] == "first_step_only" and np.isnan(row["err_t0.05"])
+    ds = io.read(io.write(sphcore.run(p), tmp_path / "s.nc"))
+    row = scenes.startup_errors(ds)
+    assert row["stop_reason"] == "converged" and float(ds["t"][-1]) < 0.05 and np.isnan(row["err_t0.05"])
 
 
 def test_couette_eulerian_u0m_wall_value_is_the_kernel_integral_at_its_first_layer(tmp_path):

@@ -44,12 +44,6 @@ rule remake:
         "touch {output:q} > {log:q} 2>&1"
 
 
-def _argv_of(runs):
-    """The `sphcore run` arguments of these run files, made only for a job Snakemake schedules (a
-    look that does nothing never builds the command lines of every run not made)."""
-    return lambda wildcards: [PLAN.argv(path) for path in runs]
-
-
 for job in JOBS.values():
 
     rule:
@@ -67,7 +61,7 @@ for job in JOBS.values():
         message:
             job.describe()
         params:
-            runs=_argv_of(job.runs),
+            runs=PLAN.argvs(job.runs),
             python=PYTHON,
             source=HASH["sim"],
         threads: job.threads
