@@ -1,7 +1,8 @@
 # make all  : set up the environment, then build every run, figure, table and report
 # make test : set up the environment, then run the test suite (2 pytest-xdist workers); it changes
 #             nothing outside the repository and its temporary folders: the Slurm test skips
-# make test-fast : the same without the slow tests (the whole pipeline, Slurm, cold numba compiles)
+# make test-fast : the same without the tests marked slow (pyproject.toml: each one or parametrized
+#             family over about 1.5 s, e.g. the whole pipeline, Slurm, cold numba compiles)
 # make test-slurm : the Slurm test, which installs slurm-wlm and munge (apt-get, root) if missing and
 #             starts a private single-node Slurm, stopped again at its end (SPHCORE_SLURM_TESTS=1;
 #             one Slurm per machine: it waits for /tmp/sphcore-slurm.lock)

@@ -490,6 +490,7 @@ READERS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("reader", sorted(READERS))
 @pytest.mark.parametrize("make", [c[1] for c in READ_CASES], ids=[c[0] for c in READ_CASES])
 def test_every_reader_names_a_damaged_file(make, reader, tmp_path):
@@ -502,6 +503,7 @@ def test_every_reader_names_a_damaged_file(make, reader, tmp_path):
     assert str(bad) in message and "\n" not in message, message
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("reader", sorted(READERS))
 @pytest.mark.parametrize("make, name", [c[1:] for c in CONTRACT_CASES], ids=[c[0] for c in CONTRACT_CASES])
 def test_every_reader_names_the_file_and_the_variable_of_a_changed_file(make, name, reader, tmp_path):
@@ -518,6 +520,7 @@ def test_every_reader_names_the_file_and_the_variable_of_a_changed_file(make, na
 RECORDED_READERS = ("check", "scalars", "open_runs")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("reader", RECORDED_READERS)
 @pytest.mark.parametrize("make, name", [c[1:] for c in CONTRACT_CASES], ids=[c[0] for c in CONTRACT_CASES])
 def test_a_file_changed_after_it_was_recorded_is_refused_alike(make, name, reader, tmp_path, monkeypatch):
@@ -553,6 +556,7 @@ def result_of(p: RunParams):
     return dataclasses.replace(good_result(), params=p, gradp=p.gradp)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("make, name", [c[1:] for c in CONTRACT_CASES], ids=[c[0] for c in CONTRACT_CASES])
 def test_the_pipeline_remakes_every_changed_file_the_readers_refuse(make, name, ci_plan, tmp_path):
     """The pipeline's check (`pipeline.check_runs`, what the Snakefile runs when it is read) refuses
@@ -766,6 +770,7 @@ FRACTIONS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("edit, fraction, decimal", [c[1:] for c in FRACTIONS], ids=[c[0] for c in FRACTIONS])
 def test_a_number_written_as_a_fraction_plans_what_its_decimal_plans(edit, fraction, decimal):
     """The schema took only numbers for the physics and t_max_modes: '1/1000' was refused."""
@@ -1064,6 +1069,7 @@ CONFIG_CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("edit, key, words", [c[1:] for c in CONFIG_CASES], ids=[c[0] for c in CONFIG_CASES])
 def test_a_bad_config_is_one_line_naming_the_key(edit, key, words):
     """Refused when the config is read (the Snakefile calls pipeline.load before any job), one line."""

@@ -70,6 +70,7 @@ def run_files(tmp_path_factory):
     return [io.write(sphcore.run(RunParams(**kw)), folder / f"{name}.nc") for name, kw in CASES.items()]
 
 
+@pytest.mark.slow
 def test_every_scheme_and_model_passes_cf_1_10(run_files):
     report = check(run_files)
     assert sorted(report) == sorted(f"{name}.nc" for name in CASES)
@@ -77,6 +78,7 @@ def test_every_scheme_and_model_passes_cf_1_10(run_files):
         assert issues == [] and scored == possible, (name, issues)
 
 
+@pytest.mark.slow
 def test_the_checker_does_flag_a_bad_unit(run_files, tmp_path):
     """The test above would pass vacuously if the checker found nothing: it finds a unit UDUNITS lacks."""
     import netCDF4

@@ -71,6 +71,7 @@ CASES = [(model, ext, jitter) for model in ("particles", "wcsph") for ext in ("U
          for jitter in (0.0, 0.3)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model, ext, jitter", CASES)
 def test_slip_and_profile_equal_the_previous_step(model, ext, jitter):
     """60 steps at h = 1/15 (14 x 30 particles), on the lattice and off it: the Verlet list is

@@ -41,6 +41,7 @@ def wait_for_a_step(proc, deadline_s=120):
     raise AssertionError("the run never reported a step")
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_leaves_no_output(tmp_path):
     out = tmp_path / "killed" / "run.nc"
     proc = subprocess.Popen([sys.executable, "-m", "sphcore", "run", *LONG_RUN, "--out", str(out)],
@@ -59,6 +60,7 @@ def test_sigkill_mid_run_leaves_no_output(tmp_path):
     assert all(not p.name.endswith(".nc") for p in leftovers), leftovers
 
 
+@pytest.mark.slow
 def test_a_completed_run_replaces_the_file_atomically(tmp_path):
     out = tmp_path / "run.nc"
     args = [sys.executable, "-m", "sphcore", "run", "--scheme", "eulerian", "--extension", "ASM",
@@ -71,6 +73,7 @@ def test_a_completed_run_replaces_the_file_atomically(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_a_signal_mid_run_exits_with_one_line(sig, status, tmp_path):
     """Ctrl-C (inside numba's loop: no 'SystemError: CPUDispatcher ... returned a result with an
@@ -92,6 +95,7 @@ def test_a_signal_mid_run_exits_with_one_line(sig, status, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_sigterm_mid_batch_keeps_the_finished_runs_and_exits_143(tmp_path):
     done, long_ = tmp_path / "done.nc", tmp_path / "long.nc"
     quick = "--scheme eulerian --extension ASM --h 1/10 --hdx 2"
@@ -127,6 +131,7 @@ raise SystemExit(cli.main(sys.argv[1:]))
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130), (signal.SIGHUP, 129)])
 def test_a_signal_during_the_write_leaves_no_temporary_file(sig, status, tmp_path):
     out = tmp_path / "run.nc"
@@ -149,6 +154,7 @@ def test_a_signal_during_the_write_leaves_no_temporary_file(sig, status, tmp_pat
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc"] and out.read_text() == "the old file"
 
 
+@pytest.mark.slow
 def test_a_write_killed_outright_leaves_a_temporary_file_the_next_write_removes(tmp_path, make_result):
     """SIGKILL during the write runs no handler: its .NAME.HOST-PID.XXXXXXXX.tmp stays, until the
     next write of that file removes it (its writer no longer runs); the temporary file of a writer
@@ -176,6 +182,7 @@ def test_a_write_killed_outright_leaves_a_temporary_file_the_next_write_removes(
     io.read(out)
 
 
+@pytest.mark.slow
 def test_inspect_into_a_closed_pipe_is_quiet(tmp_path, make_result):
     """`python -m sphcore inspect f.nc | head -1`: the reader goes away; no BrokenPipeError."""
     path = io.write(make_result(), tmp_path / "run.nc")

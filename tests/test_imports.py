@@ -136,5 +136,6 @@ def test_nothing_imports_the_facade():
     ("sphcore.cost", {"sphcore.errors"}), ("sphcore.result", {"sphcore.stops"}),
     ("sphcore.params", {"sphcore.errors", "sphcore.registry", "sphcore.cost"}),
 ])
+@pytest.mark.slow
 def test_the_vocabulary_and_the_record_import_no_physics(module, allowed):
     assert import_graph()[module] <= allowed

@@ -27,6 +27,7 @@ def time_errors(integrator: str, ext: str, t_end: float = 0.1, n0: int = 40, hal
     return np.array([np.max(np.abs(final[k] - final[ref])) for k in range(halvings)])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK"])
 def test_the_predictor_corrector_is_second_order_in_time(ext):
     """Halving dt divides the predictor-corrector's error by 4. The kick-drift-kick's by 2 only: its
@@ -39,6 +40,7 @@ def test_the_predictor_corrector_is_second_order_in_time(ext):
     assert pc[0] < 0.02 * lf[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK"])
 def test_the_stationary_state_is_the_leapfrogs(ext):
     """Both integrators stop on eq. (18) with tol = 1e-11 at the same state: the stop rule leaves each

@@ -160,6 +160,7 @@ def test_bitwise_identical_at_one_and_two_threads(ext, h, t_max):
     assert_same_bits(one, two)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ext", ["ASM", "U0M"])
 def test_slip_against_eulerian_and_narrow_strip(ext):
     """ASM: within 10% of the eulerian slip at the same h/dx = 2 (sec. VII: "almost negligible").
@@ -247,6 +248,7 @@ def test_jitter_is_refused_where_it_has_no_meaning():
         RunParams(scheme="eulerian", extension="ASM", h=1 / 10, hdx=2, regulariser=0.01)
 
 
+@pytest.mark.slow
 def test_jittered_slip_fluctuates_stays_bounded_and_converges_with_h():
     """Off the lattice (jitter 0.1 dx, gradp -3, mu 1.7, rho 1.3) the slip is a time series; its mean
     over a window from 2 slowest-mode times (0.155 s) to 0.3 s, averaged over three seeds, falls like

@@ -154,6 +154,7 @@ def test_products_list_their_runs_and_outputs(plan):
     assert set(plan.outputs()) >= set(plan.runs) | set(fig16.outputs.values()) | {plan.manifest}
 
 
+@pytest.mark.slow
 def test_the_full_config_plans_the_same_runs_as_before():
     """config.yaml: the 330 grid runs of before plus continuous ADAMI (18 runs: 3 h x 6 h/dx)."""
     plan = pipeline.load(FULL)
@@ -161,6 +162,7 @@ def test_the_full_config_plans_the_same_runs_as_before():
     assert 10 * len(plan.jobs()) < len(plan.runs)  # many cheap runs per job (1012 runs in 32 jobs)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mu", [0.1, 0.3, 3.0])
 def test_another_viscosity_plans_the_whole_config_with_its_windows_in_mode_times(mu):
     """config.yaml at mu far from the paper's, nothing else changed: every run plans (the on-demand
@@ -345,6 +347,7 @@ def test_the_schema_knows_every_figure_and_report_and_no_other():
     assert set(sch["properties"]["reports"]["properties"]) | {"speed_vs_error"} == set(products._reports())
 
 
+@pytest.mark.slow
 def test_the_paper_experiment_takes_only_the_paper_config():
     """A config that makes other runs or products cannot be experiment 'paper' (config.yaml's):
     it would write over the committed results. The same config in another order can."""
@@ -421,6 +424,7 @@ def test_standalone_is_true_or_false(value, expected):
     assert pipeline.standalone({}) is False
 
 
+@pytest.mark.slow
 def test_the_terminal_the_docs_and_the_quotes_count_the_same_run_files_and_products():
     """config.yaml has a product made on demand: `all` leaves it and the runs only it reads out, and
     every count of what `all` makes (Plan.counts, the Snakefile's line, the quotes) is of distinct

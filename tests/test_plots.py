@@ -55,6 +55,7 @@ FIGS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FIGS))
 def test_every_figure_draws_and_saves_with_metadata(runs, name, tmp_path):
     from PIL import Image
@@ -320,6 +321,7 @@ def _series(ax):
     return [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 2 and np.ptp(np.asarray(ln.get_ydata(), float)) > 0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FIGS))
 def test_no_two_series_of_one_panel_look_the_same(runs, name):
     """Printed in grey every series of a panel differs from the others by its dash pattern,
@@ -330,6 +332,7 @@ def test_no_two_series_of_one_panel_look_the_same(runs, name):
         assert len(looks) == len(set(looks)), (name, ax.get_title())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FIGS))
 def test_no_text_is_smaller_than_8_points(runs, name):
     from matplotlib.text import Text

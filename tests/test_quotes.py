@@ -11,6 +11,7 @@ from sphcore import quotes
 ROOT = quotes.ROOT
 
 
+@pytest.mark.slow
 def test_every_quote_is_current():
     stale = quotes.stale()
     assert not stale, "stale quotes; run `python -m sphcore.quotes --write`:\n" + "\n".join(stale)
@@ -37,6 +38,7 @@ def _first_quote_with_a_digit(text):
     raise AssertionError("README.md carries no quote with a number")
 
 
+@pytest.mark.slow
 def test_a_readme_number_edited_by_hand_fails_and_write_restores_it(tmp_path):
     root = _copy(tmp_path)
     readme = root / "README.md"
@@ -51,6 +53,7 @@ def test_a_readme_number_edited_by_hand_fails_and_write_restores_it(tmp_path):
     assert readme.read_text() == text and quotes.stale(root) == []
 
 
+@pytest.mark.slow
 def test_a_result_that_moved_leaves_its_quote_stale(tmp_path):
     root = _copy(tmp_path)
     csv = root / "results" / "paper" / "reports" / "speed_vs_error.csv"
@@ -65,6 +68,7 @@ def _snapshot(root):
     return {p: p.read_bytes() for p in quotes.files(root)}
 
 
+@pytest.mark.slow
 def test_write_is_all_or_nothing_when_a_result_is_missing(tmp_path):
     """A missing CSV: exit 2, one line naming it, and no file rewritten (though other quotes are stale)."""
     root = _copy(tmp_path)
@@ -78,6 +82,7 @@ def test_write_is_all_or_nothing_when_a_result_is_missing(tmp_path):
     assert quotes.main(["--write", "--root", str(root)]) == 2 and _snapshot(root) == before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("bad", ["inf", ""])
 def test_a_blank_or_an_inf_in_a_result_writes_no_prose(tmp_path, bad):
     root = _copy(tmp_path)
@@ -113,6 +118,7 @@ def test_a_bad_root_is_one_line_and_exit_2(tmp_path, case, capsys):
     assert err.startswith("quotes: ") and "\n" not in err and "Traceback" not in err, err
 
 
+@pytest.mark.slow
 def test_a_rerun_on_a_slower_machine_rewrites_no_prose(tmp_path, monkeypatch):
     """Timing quotes (quotes.TIMINGS) stay as they are while every time is within TIMING_FACTOR of
     the results' (the test above: 3 times slower is stale)."""

@@ -177,6 +177,7 @@ def test_couette_wall_laplacian_is_the_p1_case_of_eq_10_12(ext, tmp_path):
         assert abs(row["slip_top"]) < 1e-12
 
 
+@pytest.mark.slow
 def test_tak_residual_slip_is_a_dx_effect(tmp_path):
     """The paper's open question (sec. VII): TAK's stationary slip (unbiased estimator) is
     (-gradP/mu) dx^2 g(h/dx) with g rising with h/dx towards 1 (0.31 at h/dx = 2, 0.90 at 20);

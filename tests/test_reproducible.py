@@ -44,6 +44,7 @@ def assert_bitwise_equal(a, b):
         assert a[coord].values.tobytes() == b[coord].values.tobytes(), coord
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", sorted(CASES))
 def test_same_bits_twice_and_at_one_and_two_threads(scheme, tmp_path):
     """From a warm numba cache (as the pipeline runs after its warm-up): a process that compiles

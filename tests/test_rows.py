@@ -225,6 +225,7 @@ def test_asm_ghosts_keep_their_lattice_sums_in_the_steady_rows():
     assert 1e-4 < abs(rows.slip / column.slip - 1) < 2e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK", "ADAMI"])
 @pytest.mark.parametrize("hdx", [2, 8])
 @pytest.mark.parametrize("physics", [{}, {"gradp": -3.0, "mu": 1.7}])

@@ -47,6 +47,7 @@ def test_couette_wall_velocities_are_the_walls(hdx):
 CASES = [("eulerian", None), ("lagrangian", "rows"), ("lagrangian", "particles"), ("lagrangian", "wcsph")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme, model", CASES)
 @pytest.mark.parametrize("hdx", HDX)
 @pytest.mark.parametrize("scene", ["poiseuille", "couette"])

@@ -8,6 +8,7 @@ from sphcore import RunParams, extensions
 CORNERS = [(1 / 10, 2), (1 / 10, 512 / 15), (1 / 60, 2), (1 / 60, 512 / 15), (1 / 30, 8)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["eulerian", "continuous"])
 @pytest.mark.parametrize("h, hdx", CORNERS, ids=[f"h1/{round(1 / h)}-hdx{hdx:g}" for h, hdx in CORNERS])
 def test_no_extension_diverges_with_the_default_dt(scheme, h, hdx):

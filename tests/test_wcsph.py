@@ -133,6 +133,7 @@ def test_at_rest_on_the_lattice_only_the_body_force_and_the_viscous_term_act():
 #: slip differs from the rows model's by <= 1.6e-4 of it, u by <= 2.1e-5 U, v_rms/U <= 1.5e-5 and
 #: max |rho - rho0|/rho0 <= 1.2e-5, the same at every Mach number (the lattice sums' truncation, not
 #: the compressibility, sets them: far below Ma^2); tested with a margin of 3.
+@pytest.mark.slow
 @pytest.mark.parametrize("physics", [{}, PHYS])
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK", "ADAMI"])
 def test_on_the_lattice_wcsph_is_the_rows_model_within_mach_squared(ext, physics):
@@ -205,6 +206,7 @@ def test_the_wall_density_options_are_wcsph_options():
 
 
 # -- balances ---------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("ext, jitter", [("U0M", 0.0), ("ASM", 0.3), ("TAK", 0.0), ("ADAMI", 0.3), ("TAKC", 0.3)])
 def test_momentum_changes_by_the_body_force_and_the_wall_forces_and_mass_is_kept(ext, jitter):
     """d/dt m sum u = N m g + the wall pairs' x1 forces (friction; pressure, ~1e-9 of it on the lattice):
@@ -301,6 +303,7 @@ def test_the_wall_repulsion_is_zero_on_the_lattice_and_pushes_a_particle_back_in
     assert np.max(np.abs(on.rates[:, others] - off.rates[:, others])) <= 1e-14 * np.max(np.abs(off.rates))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK"])
 def test_a_raw_disordered_start_runs_to_t_max_with_no_particle_across_a_wall(ext):
     """The paper's values, jitter 0.3 dx, L1 = 1, seeds 1-3 (which crossed a wall line at steps 346, 670
@@ -312,6 +315,7 @@ def test_a_raw_disordered_start_runs_to_t_max_with_no_particle_across_a_wall(ext
         assert r.v_rms_rel < 0.1
 
 
+@pytest.mark.slow
 def test_particles_started_on_the_wall_lines_stay_inside():
     """Jitter 0.5 dx (particles start next to the wall lines), the stability report's case, and h = 1/20."""
     for ext in ("U0M", "ASM", "TAK"):
