@@ -5,7 +5,6 @@ import os
 import re
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
@@ -13,7 +12,7 @@ import yaml
 
 from sphcore import io
 from workflow_build import (CI_CONFIG, EXP, PLAN, ROOT, copy_committed, digests, job_counts, made_runs, output_of,
-                            snakemake, write_config)
+                            snakemake, snakemake_command, write_config)
 
 pytestmark = pytest.mark.slow
 
@@ -26,9 +25,7 @@ def _all_until_its_first_run_is_written(workdir, name: str, timeout: float):
     victims = [workdir / p for p in job.runs]
     for path in victims:
         path.unlink()
-    cmd = [sys.executable, "-m", "snakemake", "all", "-j1", "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(workdir), "--replace-workflow-config", "--configfile", str(CI_CONFIG)]
-    proc = subprocess.Popen(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    proc = subprocess.Popen(snakemake_command(workdir, "all", "-j1"), cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
     deadline = time.time() + timeout
     try:
@@ -163,9 +160,7 @@ def test_ctrl_c_in_snakemake_leaves_no_temporary_file(built):
                      for p in j.runs)
     for path in victims:
         path.unlink()
-    cmd = [sys.executable, "-m", "snakemake", "all", "-j2", "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(workdir), "--replace-workflow-config", "--configfile", str(CI_CONFIG)]
-    proc = subprocess.Popen(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    proc = subprocess.Popen(snakemake_command(workdir, "all", "-j2"), cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True,  # SIGINT at its default, as under a terminal
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120

@@ -32,13 +32,20 @@ PLAN = pipeline.load(CFG)
 EXP = PLAN.root  # results/ci
 
 
-def snakemake(workdir, *args, config=CI_CONFIG, snakefile=ROOT / "Snakefile", timeout=DAG_TIMEOUT_S, replace=True):
-    """Run snakemake on `workdir` (the config last: --configfile takes several values); `replace`:
-    the config is complete in itself (--replace-workflow-config), not an override of config.yaml."""
+def snakemake_command(workdir, *args, config=CI_CONFIG, snakefile=ROOT / "Snakefile", replace=True) -> list:
+    """The command line of snakemake on `workdir` (the config last: --configfile takes several
+    values); `replace`: the config is complete in itself (--replace-workflow-config), not an
+    override of config.yaml."""
     cmd = [sys.executable, "-m", "snakemake", *args, "--snakefile", str(snakefile), "--directory", str(workdir)]
     if config is not None:
         cmd += [*(["--replace-workflow-config"] if replace else []), "--configfile", str(config)]
-    return subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=timeout)
+    return cmd
+
+
+def snakemake(workdir, *args, timeout=DAG_TIMEOUT_S, **options):
+    """Run `snakemake_command(workdir, *args, **options)` to its end, its output captured."""
+    return subprocess.run(snakemake_command(workdir, *args, **options), cwd=workdir, capture_output=True, text=True,
+                          timeout=timeout)
 
 
 def output_of(proc) -> str:
