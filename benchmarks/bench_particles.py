@@ -60,14 +60,10 @@ SKINS = (0.05, 0.1, 0.2, 0.4)
 
 
 def steps(model, dt: float, n: int) -> float:
-    """n leap-frog steps of the model's primitives (the `leapfrog` integrator's order); seconds."""
+    """n steps of the `leapfrog` integrator (`integrators.kick_drift_kick`); seconds."""
     t0 = time.perf_counter()
     for _ in range(n):
-        model.kick(0.5 * dt)
-        model.drift(dt)
-        model.evaluate()
-        model.kick(0.5 * dt)
-        model.evaluate()
+        integrators.kick_drift_kick(model, dt)
     return time.perf_counter() - t0
 
 

@@ -11,8 +11,10 @@ they stop moving, and the flow is then started on the packing they reach:
 - density by summation over fluid and walls, so that the pressure sees the packing, and a
   background pressure rho0 c0^2, so that p = c0^2 rho > 0 pushes particles apart
   everywhere and the walls push them back (with the model's wall repulsion);
-- kick-drift-kick at dt = min(cfl h/c0, the wall repulsion's bound), the velocities damped
-  by exp(-dt/tau) after each step, tau = DAMPING h/c0;
+- the `leapfrog` integrator's kick-drift-kick at dt = min(cfl h/c0, the wall repulsion's bound),
+  the velocities damped by exp(-dt/tau) after each step, tau = DAMPING h/c0 (the rates depend on
+  the positions alone, so one evaluation per step gives what a second one at the damped
+  velocities would);
 - it ends when no particle has moved by more than TOLERANCE dx over the last
   WINDOW h/c0 (the criterion), or at MAX_TIME h/c0 (the run records which).
 
@@ -28,7 +30,7 @@ import math
 
 import numpy as np
 
-from .. import kernels, registry
+from .. import integrators, kernels, registry
 from . import particles, wcsph
 
 DAMPING = 1.0  # tau = DAMPING h/c0: the damping time, one sound crossing of h
@@ -70,13 +72,9 @@ def _relaxed(raw, scene):
     steps, converged, moved = 0, False, math.inf
     while steps < max_steps:
         for _ in range(window):
-            model.kick(0.5 * dt)
-            model.drift(dt)
-            model.evaluate()
-            model.kick(0.5 * dt)
+            integrators.kick_drift_kick(model, dt)  # the rates depend on the positions alone (mu = 0)
             model.fluid.u[:] *= decay
             model.v[:] *= decay
-            model.evaluate()
         steps += window
         if not model.bounded(math.inf):
             raise RuntimeError(f"start: the relaxation of the jittered packing failed: {model.diverged_reason}")

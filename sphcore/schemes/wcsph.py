@@ -217,12 +217,9 @@ class WCSPHModel:
         """(u, v) += dt/2 (du/dt, dv/dt) and, with the continuity equation, rho += dt/2 drho/dt; the
         impulses of the body force and the wall pairs' x1 forces of the same evaluation are added up."""
         du, dv, drho = self.rates
-        self.fluid.u[:] += dt_half * du
-        self.v[:] += dt_half * dv
-        if not self.summation:
-            self.rho[:] += dt_half * drho
+        fric, press = wk.kick(self.fluid.u, self.v, self.rho, du, dv, drho, dt_half, not self.summation, self.f_wall)
         body = self.lat.n_particles * self.wc.m * self.wc.g
-        self.impulse += dt_half * np.array([body, np.sum(self.f_wall[0]), np.sum(self.f_wall[1])])
+        self.impulse += (dt_half * body, dt_half * fric, dt_half * press)
 
     def drift(self, dt: float) -> None:
         wk.drift(self.fluid.x1, self.fluid.x2, self.fluid.u, self.v, dt)
@@ -239,6 +236,8 @@ class WCSPHModel:
     def bounded(self, bound: float) -> bool:
         """Finite, |u|, |v| <= bound, rho > 0, every particle inside the channel and every layer
         of width dx (`measure`) holding one at least; else the reason is kept in `diverged_reason`."""
+        if wk.within(self.fluid.x1, self.fluid.x2, self.fluid.u, self.v, self.rho, bound, self.lat.n_rows):
+            return True
         fields = {"x1": self.fluid.x1, "x2": self.fluid.x2, "u": self.fluid.u, "v": self.v, "rho": self.rho}
         for name, a in fields.items():
             if not np.all(np.isfinite(a)):

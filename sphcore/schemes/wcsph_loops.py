@@ -56,8 +56,10 @@ slices from 0 (`particle_loops` SLICE_NOTE).
 from __future__ import annotations
 
 import collections
+import math
 
 import numba
+import numpy as np
 from numba import prange
 
 from . import particle_loops as lk
@@ -274,6 +276,40 @@ def wall_repulsion(y, d0, a0):
         s = 1.0 - (1.0 - y) / d0
         f -= a0 * s * s
     return f
+
+
+@numba.njit(cache=True)
+def kick(u, v, rho, du, dv, drho, dt_half, density_too, f_wall):
+    """(u, v) += dt/2 (du/dt, dv/dt), and rho += dt/2 drho/dt with `density_too`; returns the sums
+    of the wall pairs' x1 forces f_wall (friction, pressure) for the impulses."""
+    fric = 0.0
+    press = 0.0
+    for a in range(u.shape[0]):
+        u[a] += dt_half * du[a]
+        v[a] += dt_half * dv[a]
+        if density_too:
+            rho[a] += dt_half * drho[a]
+        fric += f_wall[0, a]
+        press += f_wall[1, a]
+    return fric, press
+
+
+@numba.njit(cache=True)
+def within(x1, x2, u, v, rho, bound, n_rows):
+    """Whether the state is finite, |u|, |v| <= bound, rho > 0, every particle inside the channel
+    (0 < x2 < 1) and every layer of width 1/n_rows holding one: one pass, the test of every step
+    (`WCSPHModel.bounded` finds the reason when it fails)."""
+    count = np.zeros(n_rows, np.int64)
+    for a in range(x1.shape[0]):
+        if not (math.isfinite(x1[a]) and math.isfinite(x2[a]) and math.isfinite(u[a]) and math.isfinite(v[a])
+                and math.isfinite(rho[a]) and abs(u[a]) <= bound and abs(v[a]) <= bound and rho[a] > 0.0
+                and 0.0 < x2[a] < 1.0):
+            return False
+        count[min(int(x2[a] * n_rows), n_rows - 1)] += 1
+    for j in range(n_rows):
+        if count[j] == 0:
+            return False
+    return True
 
 
 @numba.njit(parallel=True, cache=True)
