@@ -60,10 +60,11 @@ SKINS = (0.05, 0.1, 0.2, 0.4)
 
 
 def steps(model, dt: float, n: int) -> float:
-    """n steps of the `leapfrog` integrator (`integrators.kick_drift_kick`); seconds."""
+    """n leap-frog steps of the model's primitives (the `leapfrog` integrator's order); seconds."""
     t0 = time.perf_counter()
     for _ in range(n):
         integrators.kick_drift_kick(model, dt)
+        model.evaluate()
     return time.perf_counter() - t0
 
 

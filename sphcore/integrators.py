@@ -18,8 +18,7 @@ euler                column     explicit Euler on rho du/dt = mu <Lap u> - gradP
 implicit             column     backward Euler, one banded LU for the whole run; dt set by
                                 accuracy: dt = 0.5/(pi^2 nu), a fraction of the slowest mode's time
 steady               column     the stationary state by one banded solve of mu (A u + c) = gradP
-leapfrog             particles  kick-drift-kick, one evaluation per step (the paper's sec. VII, its
-                                ref. [16])
+leapfrog             particles  kick-drift-kick (the paper's sec. VII, its ref. [16])
 predictor_corrector  particles  Monaghan's predictor-corrector leap-frog, the wall values computed
                                 at the predicted and at the corrected state (sec. VII); for the
                                 models with ``rewind`` (rows)
@@ -59,7 +58,6 @@ class Integrator:
     #: primitives beyond those of every problem of its kind (`registry.Model.primitives`): a model
     #: without them is not offered the integrator (`registry.integrators_for`)
     needs: tuple = ()
-    evaluations: int = 1  # evaluations of a particle model per step (its cost, `sphcore.budget`)
 
     def final_time(self, steps: int, dt: float, p) -> float:
         """Time of the final state (steady: when the continuous problem's slowest mode has decayed by 1e-16)."""
@@ -70,10 +68,9 @@ REGISTRY: dict[str, Integrator] = registry.INTEGRATORS
 
 
 def register(name: str, description: str, problem: str, time_step: Callable, steps_in_time: bool = True,
-             fixed_dt: Callable | None = None, needs: tuple = (), evaluations: int = 1):
+             fixed_dt: Callable | None = None, needs: tuple = ()):
     def add(make):
-        REGISTRY[name] = Integrator(name, description, problem, make, time_step, steps_in_time, fixed_dt, needs,
-                                    evaluations)
+        REGISTRY[name] = Integrator(name, description, problem, make, time_step, steps_in_time, fixed_dt, needs)
         return make
     return add
 
@@ -87,9 +84,9 @@ def get(name: str) -> Integrator:
 
 # -- time steps -----------------------------------------------------------------------
 
-def explicit_step(problem, p, scene):
+def explicit_step(problem, p, scene, stages: float = 1.0):
     """dt = min(viscous, force, operator bounds), `sphcore.timestep`, with the problem's stiffness."""
-    return timestep.choose(p, scene, problem.stiffness(p.stability_estimate))
+    return timestep.choose(p, scene, problem.stiffness(p.stability_estimate), stages)
 
 
 def implicit_dt(p, scene):
@@ -112,11 +109,16 @@ def no_step(problem, p, scene):
 
 
 def leapfrog_step(problem, p, scene):
-    r"""The viscous, force and model bounds (e.g. wcsph's CFL bound) and explicit Euler's operator
-    bound: on du/dt = -lambda u, z = lambda dt, the kick-drift-kick multiplies the
-    velocity it evaluates at, u^{n+1/2}, by 1 - z a step, and the predictor-corrector multiplies u by
-    1 - z + z^2/2; each is at most 1 in size for 0 <= z <= 2 (docs/design.md#integrators)."""
-    return timestep.choose(p, scene, problem.stiffness(p.stability_estimate), problem.extra_bounds(p, scene))
+    """explicit_step with two half kicks per step, and the model's own bounds (e.g. a CFL bound)."""
+    return timestep.choose(p, scene, problem.stiffness(p.stability_estimate), 2.0, problem.extra_bounds(p, scene))
+
+
+def predictor_corrector_step(problem, p, scene):
+    r"""The viscous, force and model bounds of `leapfrog_step`, and explicit Euler's operator bound
+    (stages = 1, half the leap-frog's): on du/dt = -lambda u, z = lambda dt, the predictor-corrector
+    multiplies u by 1 - z + z^2/2, at most 1 in size for 0 <= z <= 2, the kick-drift-kick by
+    (1 - z/2)^2, for 0 <= z <= 4 (docs/design.md#integrators)."""
+    return timestep.choose(p, scene, problem.stiffness(p.stability_estimate), 1.0, problem.extra_bounds(p, scene))
 
 
 # -- column integrators ------------------------------------------------------------------
@@ -249,13 +251,12 @@ def steady(problem, run, rec):
 
 # -- particle integrators -----------------------------------------------------------------
 
-def particle_steps(model, run, rec, step, evaluate_after: bool):
+def particle_steps(model, run, rec, step):
     """advance(k, k_end) of a particle integrator whose `step(model)` takes the model from the
-    evaluated state of step k to the state of step k + 1: kicked and drifted, and evaluated at
-    the end of the step when `evaluate_after` (the rates and the layers of step k + 1; else the
-    step's own last evaluation stands for them). A state that is non-finite or beyond the growth
-    bound, or whose measurement (layer velocities, Laplacian, spread, residual) is not finite, is
-    not accepted: the model restores the last one."""
+    evaluated state of step k to the kicked and drifted state of step k + 1. That state is
+    evaluated (the rates and the layers of step k + 1); a state that is non-finite or beyond the
+    growth bound, or whose measurement (layer velocities, Laplacian, spread, residual) is not
+    finite, is not accepted: the model restores the last one."""
 
     def advance(k, k_end):
         measured = model.measure()
@@ -268,8 +269,7 @@ def particle_steps(model, run, rec, step, evaluate_after: bool):
             step(model)
             accepted = model.bounded(run.growth_bound)
             if accepted:
-                if evaluate_after:
-                    model.evaluate()
+                model.evaluate()
                 measured = model.measure()
                 accepted = all(np.all(np.isfinite(m)) for m in measured)
             if not accepted:
@@ -281,29 +281,29 @@ def particle_steps(model, run, rec, step, evaluate_after: bool):
     return advance
 
 
+@register("leapfrog", "kick-drift-kick (the paper's sec. VII)", "particles", leapfrog_step)
+def leapfrog(model, run, rec):
+    r"""u += dt/2 a(x, u); x += dt u; u += dt/2 a(x, u), a = (mu <Lap u> - gradP)/rho for the
+    models with v = 0 (wcsph kicks u, v and rho by their rates, `sphcore.schemes.wcsph`); the
+    second kick and the next step's first kick both at the drifted positions, so each step
+    evaluates the model twice (`particle_steps`). The second kick takes the rate at u^{n+1/2}: for
+    the viscous rate, which depends on u, the step is first order in dt (u is multiplied by
+    (1 - z/2)^2 against e^{-z}, z = lambda dt; tests/test_integrators.py)."""
+    return particle_steps(model, run, rec, lambda m: kick_drift_kick(m, run.dt))
+
+
 def kick_drift_kick(model, dt: float) -> None:
-    """One step of `leapfrog`: kick(dt/2), drift(dt), evaluate at the drifted positions, kick(dt/2)."""
+    """kick(dt/2), drift(dt), evaluate at the drifted state, kick(dt/2) with those rates: a leap-frog
+    step but for its closing evaluation (`particle_steps` makes it; the relaxed start of
+    `sphcore.schemes.packing`, whose rates depend on the positions alone, needs none)."""
     model.kick(0.5 * dt)
     model.drift(dt)
     model.evaluate()
     model.kick(0.5 * dt)
 
 
-@register("leapfrog", "kick-drift-kick, one evaluation per step (the paper's sec. VII)", "particles", leapfrog_step)
-def leapfrog(model, run, rec):
-    r"""u += dt/2 a; x += dt u; a = a(x, u); u += dt/2 a, a = (mu <Lap u> - gradP)/rho for the
-    models with v = 0 (wcsph kicks u, v and rho by their rates, `sphcore.schemes.wcsph`): one
-    evaluation per step, at the drifted positions and the half-kicked velocity u^{n+1/2}, whose
-    rates both the step's second kick and the next step's first kick take (the leap-frog of
-    PySPH's LeapFrogStep and of most SPH codes). For rates of the positions alone this is the
-    velocity Verlet scheme, second order; the viscous rate depends on u, and there the step is
-    first order in dt: on du/dt = -lambda u it multiplies u^{n+1/2} by 1 - z, z = lambda dt, so
-    u^n = (1 - z/2)^2 (1 - z)^{n-1} u^0 (tests/test_integrators.py)."""
-    return particle_steps(model, run, rec, lambda m: kick_drift_kick(m, run.dt), evaluate_after=False)
-
-
 @register("predictor_corrector", "predictor-corrector leap-frog (Monaghan 1989), wall values at both stages",
-          "particles", leapfrog_step, needs=("rewind",), evaluations=2)
+          "particles", predictor_corrector_step, needs=("rewind",))
 def predictor_corrector(model, run, rec):
     r"""The predictor-corrector leap-frog of SPH codes of the paper's time (J. J. Monaghan, J. Comput.
     Phys. 82 (1989) 1-15; A. Colagrossi, M. Landrini, J. Comput. Phys. 191 (2003) 448-475), with
@@ -324,7 +324,7 @@ def predictor_corrector(model, run, rec):
     The model's ``rewind`` brings state n back with the rates a* kept. Each evaluation computes the
     wall values (ASM's mirrors, U0M's, Takeda's per pair) at the state it evaluates, which is the
     paper's "imposed after every predictor and corrector loop" (sec. VII; docs/design.md#integrators).
-    Second order in dt; dt from `leapfrog_step`, the same as the leap-frog's."""
+    Second order in dt; dt from `predictor_corrector_step`."""
     half = 0.5 * run.dt
 
     def step(m):
@@ -335,4 +335,4 @@ def predictor_corrector(model, run, rec):
         m.kick(half)
         m.drift(run.dt)
         m.kick(half)
-    return particle_steps(model, run, rec, step, evaluate_after=True)
+    return particle_steps(model, run, rec, step)

@@ -9,9 +9,8 @@ Gershgorin radius G = max_i sum_j |A_ij| >= rho(A) gives the safe bound
 dt_op = dt_factor * 2/(nu G). With `stability_estimate = "spectral"` the 1D
 schemes use the exact limit instead: the eigenvalue lambda of A of largest
 magnitude gives dt* = 2 |Re lambda| / (nu |lambda|^2) (the hard-case report runs
-at 0.9 and 1.1 of it). The particle integrators take the same bound: the
-kick-drift-kick, one evaluation per step, multiplies a mode of the velocity it
-evaluates at by 1 - z, z = lambda dt, as explicit Euler does (docs/design.md#integrators).
+at 0.9 and 1.1 of it). Leap-frog (kick-drift-kick) applies the
+velocity update as two half kicks, so its bound is twice that.
 """
 from __future__ import annotations
 
@@ -42,15 +41,16 @@ def smallest(bounds: dict) -> tuple[float, str]:
     return bounds[name], name
 
 
-def choose(p, scene, stiffness: float, extra: dict | None = None) -> tuple[float, str, dict]:
+def choose(p, scene, stiffness: float, stages: float = 1.0, extra: dict | None = None) -> tuple[float, str, dict]:
     """Return (dt, name of the active bound, all bounds).
 
     stiffness: the Gershgorin radius G, or |lambda|^2/|Re lambda| of the stiffest mode.
+    stages: 1 for explicit Euler, 2 for kick-drift-kick (two half kicks).
     extra: further bounds of the model, by name (e.g. a CFL bound).
     With p.stability_bound False the operator bound is left out (hard-case tests).
     """
     bounds = common_bounds(p, scene)
-    bounds["operator"] = p.dt_factor * 2.0 / (scene.nu * stiffness)
+    bounds["operator"] = p.dt_factor * 2.0 * stages / (scene.nu * stiffness)
     bounds.update(extra or {})
     dt, name = smallest({k: v for k, v in bounds.items() if p.stability_bound or k != "operator"})
     return dt, name, bounds

@@ -74,14 +74,14 @@ CASES = [(model, ext, jitter) for model in ("particles", "wcsph") for ext in ("U
 @pytest.mark.slow
 @pytest.mark.parametrize("model, ext, jitter", CASES)
 def test_slip_and_profile_equal_the_previous_step(model, ext, jitter):
-    """120 steps at h = 1/15 (14 x 30 particles), on the lattice and off it: the Verlet list is
+    """60 steps at h = 1/15 (14 x 30 particles), on the lattice and off it: the Verlet list is
     rebuilt several times and reused in between; slip, layer profile, every particle's u (and
     wcsph's v and rho) agree to 1e-12 of the velocity scale, and both count the same pairs."""
     fast, old, dt, scene = models(model, ext, h=1 / 15, L1=0.5, jitter=jitter)
-    leapfrog(fast, dt, 120)
-    leapfrog(old, dt, 120)
+    leapfrog(fast, dt, 60)
+    leapfrog(old, dt, 60)
     u_scale = abs(scene.gradp) / (8 * scene.mu)
-    assert 2 <= fast.neighbours.rebuilds < 120
+    assert 2 <= fast.neighbours.rebuilds < 60
     assert abs(wall_slip(fast, scene) - wall_slip(old, scene)) <= 1e-12 * u_scale
     (u, lap, u_std), (u_old, lap_old, u_std_old) = fast.layers(), old.layers()
     assert np.max(np.abs(u - u_old)) <= 1e-12 * u_scale

@@ -30,8 +30,8 @@ def time_errors(integrator: str, ext: str, t_end: float = 0.1, n0: int = 40, hal
 @pytest.mark.slow
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK"])
 def test_the_predictor_corrector_is_second_order_in_time(ext):
-    """Halving dt divides the predictor-corrector's error by 4. The kick-drift-kick's by 2 only: both
-    its kicks take the rate at u^{n+1/2}, and the viscous rate depends on u, so it is first order
+    """Halving dt divides the predictor-corrector's error by 4. The kick-drift-kick's by 2 only: its
+    second kick takes the rate at u^{n+1/2}, and the viscous rate depends on u, so it is first order
     here (the paper's sec. VII calls its leap-frog second order)."""
     pc = time_errors("predictor_corrector", ext)
     lf = time_errors("leapfrog", ext)
@@ -43,20 +43,19 @@ def test_the_predictor_corrector_is_second_order_in_time(ext):
 @pytest.mark.slow
 @pytest.mark.parametrize("ext", ["U0M", "ASM", "TAK"])
 def test_the_stationary_state_is_the_leapfrogs(ext):
-    """Both integrators stop on eq. (18) with tol = 1e-10 near the same fixed point, the rows' stationary
-    state (the `steady` solve): a residual tol leaves the slowest mode, rate mu pi^2, within about
-    tol/(mu pi^2) = 7.8e-12 m/s of it, and the layers and estimators weigh that by factors of a few.
-    (tol well above the ~1e-10 m/s^2 the lattice terms crossing the cutoff make the residual
-    fluctuate by at support 5h, tests/test_rows.py: below it the stop step is chance.)"""
-    p = RunParams(**ROWS, **OTHER_PHYSICS, extension=ext, support=5.0, tol=1e-10, t_max=5.0)
-    fixed = sphcore.run(p.replace(integrator="steady"))
-    bound = 3 * p.tol / (p.mu * np.pi ** 2)
-    for name in ("leapfrog", "predictor_corrector"):
-        r = sphcore.run(p.replace(integrator=name))
-        assert r.stop_reason == "converged", name
-        assert np.max(np.abs(r.u[-1] - fixed.u[-1])) < bound, name
-        for estimator, value in r.slips.items():
-            assert fixed.slips[estimator] == pytest.approx(value, abs=bound), (name, estimator)
+    """Both integrators stop on eq. (18) with tol = 1e-11 at the same state: the stop rule leaves each
+    within ~tol/(mu pi^2) = 8e-13 m/s of the fixed point, which is the same for both (a = 0 leaves u
+    alone), and the estimators weigh the layers by factors of a few. Support 5h: with 3h, lattice terms
+    crossing the cutoff keep the rows' state fluctuating by ~1e-5 (tests/test_rows.py)."""
+    p = RunParams(**ROWS, **OTHER_PHYSICS, extension=ext, support=5.0, tol=1e-11, t_max=5.0)
+    lf = sphcore.run(p)
+    pc = sphcore.run(p.replace(integrator="predictor_corrector"))
+    u_max = abs(p.gradp) / (8 * p.mu)
+    assert lf.stop_reason == pc.stop_reason == "converged"
+    assert np.max(np.abs(pc.u[-1] - lf.u[-1])) < 1e-11 * u_max
+    assert abs(pc.slip - lf.slip) < 5e-11 * u_max
+    for name, value in lf.slips.items():
+        assert pc.slips[name] == pytest.approx(value, abs=5e-11 * u_max), name
 
 
 @pytest.mark.parametrize("fields, reason", [
@@ -76,49 +75,17 @@ def test_a_run_stops_for_the_leapfrogs_reasons(fields, reason):
 
 
 def test_the_operator_bound_is_explicit_eulers():
-    """Both integrators multiply a decaying mode by a factor at most 1 in size for z = lambda dt <= 2
-    (the kick-drift-kick u^{n+1/2} by 1 - z, the predictor-corrector u by 1 - z + z^2/2), so both take
-    explicit Euler's operator bound, the same dt. TAK (its Gershgorin radius close to the spectral
-    one) at that dt does not diverge; at twice it both do. c_visc = 100 leaves the operator bound the
-    active one."""
+    """The predictor-corrector multiplies a decaying mode by 1 - z + z^2/2 (z = lambda dt): stable for
+    z <= 2, half the kick-drift-kick's range, so its operator bound is half the leap-frog's. TAK (its
+    Gershgorin radius close to the spectral one) at the leap-frog's dt diverges; at its own it does not.
+    c_visc = 100 leaves the operator bound the active one."""
     p = RunParams(**ROWS, **OTHER_PHYSICS, extension="TAK", c_visc=100.0, tol=1e-12, t_max=0.5)
     lf = sphcore.run(p)
     pc = sphcore.run(p.replace(integrator="predictor_corrector"))
-    assert lf.dt_bound == pc.dt_bound == "operator" and pc.dt == lf.dt
+    assert lf.dt_bound == pc.dt_bound == "operator" and pc.dt == pytest.approx(lf.dt / 2, rel=1e-14)
     assert lf.stop_reason == pc.stop_reason == "t_max"
-    for name in ("leapfrog", "predictor_corrector"):
-        at_twice = sphcore.run(p.replace(integrator=name, dt_factor=2 * p.dt_factor))
-        assert at_twice.dt == pytest.approx(2 * lf.dt, rel=1e-14) and at_twice.stop_reason == "diverged", name
-
-
-class Decay:
-    """du/dt = -lam u with the particle primitives, counting evaluations."""
-
-    def __init__(self, lam, u0):
-        self.lam, self.u, self.evaluations = lam, u0, 0
-        self.evaluate()
-
-    def evaluate(self):
-        self.rate = -self.lam * self.u
-        self.evaluations += 1
-
-    def kick(self, dt_half):
-        self.u += dt_half * self.rate
-
-    def drift(self, dt):
-        pass
-
-
-@pytest.mark.parametrize("z", [0.3, 1.0, 1.9])
-def test_the_kick_drift_kick_evaluates_once_per_step(z):
-    """One evaluation per step, at u^{n+1/2}: u^n = (1 - z/2)^2 (1 - z)^(n-1) u^0 on du/dt = -lam u."""
-    from sphcore.integrators import kick_drift_kick
-    lam, n = 2.5, 7
-    m = Decay(lam, 1.0)
-    for _ in range(n):
-        kick_drift_kick(m, z / lam)
-    assert m.evaluations == n + 1
-    assert m.u == pytest.approx((1 - z / 2) ** 2 * (1 - z) ** (n - 1), rel=1e-12)
+    at_leapfrog_dt = sphcore.run(p.replace(integrator="predictor_corrector", dt_factor=2 * p.dt_factor))
+    assert at_leapfrog_dt.dt == pytest.approx(lf.dt, rel=1e-14) and at_leapfrog_dt.stop_reason == "diverged"
 
 
 @pytest.mark.parametrize("fields", [dict(scheme="lagrangian", model="particles"),

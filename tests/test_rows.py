@@ -90,12 +90,13 @@ def direct_evaluate(lap, u, s, x2, walls, kc, M, J, coef, mu):
 
 @numba.njit
 def direct_leapfrog(u, s, x2, walls, kc, M, J, coef, dt, mu, rho, gradp, tol, max_steps):
-    """Kick-drift-kick to the stopping rule, as `sphcore.integrators.leapfrog` (no records): one
-    evaluation per step, at the drifted rows and the half-kicked u, whose rates both kicks take.
+    """Kick-drift-kick to the stopping rule, as `sphcore.integrators.leapfrog` (no records).
     u, s are advanced in place; returns (steps, residual, lattice terms)."""
     n = u.shape[0]
     half = 0.5 * dt / rho
     lap = np.empty(n)
+    lap_t = np.empty(n)
+    u_t = np.empty(n)
     terms = direct_evaluate(lap, u, s, x2, walls, kc, M, J, coef, mu)
     k = 0
     while True:
@@ -105,12 +106,14 @@ def direct_leapfrog(u, s, x2, walls, kc, M, J, coef, dt, mu, rho, gradp, tol, ma
         if (k >= 1 and res <= tol) or k >= max_steps:
             return k, res, terms
         for i in range(n):
-            u[i] += half * (lap[i] - gradp)
+            u_t[i] = u[i] + half * (lap[i] - gradp)
+        s_t = s + dt * u_t
+        terms += direct_evaluate(lap_t, u_t, s_t, x2, walls, kc, M, J, coef, mu)
         for i in range(n):
-            s[i] += dt * u[i]
-        terms += direct_evaluate(lap, u, s, x2, walls, kc, M, J, coef, mu)
-        for i in range(n):
-            u[i] += half * (lap[i] - gradp)
+            u_t[i] += half * (lap_t[i] - gradp)
+        terms += direct_evaluate(lap, u_t, s_t, x2, walls, kc, M, J, coef, mu)
+        u[:] = u_t
+        s[:] = s_t
         k += 1
 
 

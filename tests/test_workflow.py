@@ -308,15 +308,19 @@ def test_an_equal_config_in_another_order_reruns_nothing(built, tmp_path):
 
 
 def test_a_second_experiment_leaves_the_first_and_the_committed_results_untouched(built, tmp_path):
-    """Another config beside the first (another mu, no lagrangian runs, one report) in the same
-    working directory, with a copy of the paper's committed results there too: it writes only its
-    own folder; every file of the others keeps its bytes and its time."""
+    """Another config beside the first (another mu, no lagrangian runs, one U0M column per scheme, one
+    figure, one report: 5 runs, 7 products) in the same working directory, with a copy of the paper's
+    committed results there too: it writes only its own folder; every file of the others keeps its
+    bytes and its time."""
     workdir, _, _ = built
     copy_committed(ROOT / "results" / "paper", workdir / "results" / "paper")
     second = yaml.safe_load(CI_CONFIG.read_text())
-    second.update(experiment="ci_mu", reports={"couette": second["reports"]["couette"]})
+    second.update(experiment="ci_mu", reports={"couette": second["reports"]["couette"]},
+                  figures={"fig06": {**second["figures"]["fig06"], "h": "1/10"}})
     second["physics"]["mu"] = 1.3
     second["lagrangian"]["enabled"] = False
+    for scheme in ("continuous", "eulerian"):
+        second[scheme].update(extensions=["U0M"], h=["1/10"])
     before = {name: digests(workdir / "results" / name) for name in ("ci", "paper")}
     proc = snakemake(workdir, "all", "-j2", config=write_config(tmp_path, second))
     assert proc.returncode == 0, output_of(proc)[-3000:]

@@ -82,7 +82,7 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, name: str, rtol: float) -> lis
                 i = int(np.argmax(~same))
                 worst = float(np.nanmax(np.abs(x - y) / np.maximum(np.abs(x), 1e-300)))
                 problems.append(f"{name}.{column}: {int((~same).sum())} values differ (max rel {worst:.2e}; "
-                                f"e.g. {common_rows[i]}: {x[i]!r} -> {y[i]!r})")
+                                f"e.g. {a.index[i]}: {x[i]!r} -> {y[i]!r})")
         elif not (a.fillna("").astype(str).to_numpy() == b.fillna("").astype(str).to_numpy()).all():
             # blank on both sides is the same text (pandas 3 keeps NaN through astype(str))
             problems.append(f"{name}.{column}: text differs")

@@ -11,10 +11,10 @@ they stop moving, and the flow is then started on the packing they reach:
 - density by summation over fluid and walls, so that the pressure sees the packing, and a
   background pressure rho0 c0^2, so that p = c0^2 rho > 0 pushes particles apart
   everywhere and the walls push them back (with the model's wall repulsion);
-- the `leapfrog` integrator's kick-drift-kick at dt = min(cfl h/c0, the wall repulsion's bound),
-  the velocities damped by exp(-dt/tau) after each step, tau = DAMPING h/c0 (the rates depend on
-  the positions alone, so one evaluation per step gives what a second one at the damped
-  velocities would);
+- kick-drift-kick (`integrators.kick_drift_kick`) at dt = min(cfl h/c0, the wall repulsion's
+  bound), the velocities damped by exp(-dt/tau) after each step, tau = DAMPING h/c0; one
+  evaluation per step: the rates depend on the positions alone (summation density, mu = 0),
+  so a second one at the damped velocities would give the same rates;
 - it ends when no particle has moved by more than TOLERANCE dx over the last
   WINDOW h/c0 (the criterion), or at MAX_TIME h/c0 (the run records which).
 

@@ -28,12 +28,12 @@ is exact) and wall points b whose value is the extension's affine form
 
 Time stepping is leap-frog kick-drift-kick (paper ref. [16]); dt is the
 minimum of the viscous, force and Gershgorin bounds (`sphcore.timestep`,
-`integrators.leapfrog_step`), the last from the per-particle coefficient sums at t = 0. The
+stages = 2), the last from the per-particle coefficient sums at t = 0. The
 jitted loops are in `particle_loops`. :class:`Neighbours` keeps a Verlet list
 (the particles sorted by cell, every target's candidates within the cutoff plus
 a skin), rebuilt only when a pair distance may have changed by more than the skin;
 after every drift it tabulates the kernel once per pair (each fluid pair once,
-docs/schemes.md), and the step's evaluation is a weighted sum over the
+docs/schemes.md), and both evaluations of a step are weighted sums over the
 tables. Rows are reported as row averages (and row std of u); the slip is the
 deviation u - u* of the two nearest row averages extrapolated to the wall
 (`sphcore.slip`).
@@ -449,11 +449,12 @@ class ParticleModel:
 
 
 def size(p, pair: str = "pair") -> Size:
-    """The cost of a particle run (`sphcore.budget`): per evaluation (the integrator's per step) every particle of
+    """The cost of a particle run (`sphcore.budget`): per evaluation (two per step) every particle of
     the N x M1 lattice with its ~pi r^2 neighbours, r the support in cells, each pair at
     SECONDS_PER[pair] (wcsph's `wcsph_pair`: pressure, both velocity components, continuity); memory
     per particle and per wall point. A relaxed start (`packing`) adds the steps a relaxation
-    typically takes (registry.START_STEPS: a share of its most), each of one wcsph evaluation, to the build."""
+    typically takes (registry.START_STEPS: a share of its most), each of one wcsph evaluation, to
+    the build."""
     N = p.n_cells
     r = p.support * p.hdx_used
     neighbours = math.pi * r * r
@@ -470,15 +471,14 @@ def size(p, pair: str = "pair") -> Size:
         relax = math.ceil(typical_share * most)
         build = relax * SECONDS_PER["wcsph_pair"] * particles * neighbours
         note = f"a relaxed start: about {count(relax)} relaxation steps first (at most {count(most)})"
-    evaluations = registry.INTEGRATORS[p.integrator].evaluations
-    return Size(memory, build, SECONDS_PER[pair] * evaluations * particles * neighbours, what, names, note)
+    return Size(memory, build, SECONDS_PER[pair] * 2 * particles * neighbours, what, names, note)
 
 
 def gap_bound(p, scene) -> dict:
     r"""The operator bound before the build when the first particle sits at gap dx from a wall of a
     Takeda extension: its pairs with the bottom wall lattice alone give a Gershgorin row sum
     (`gershgorin`) G >= C sum_w e_aw (1 + tau (beta_aw - 1)), beta = 1 + d_b/(gap dx) (the
-    extension's clamp applied), so dt_operator <= dt_factor 2/(nu G) (`integrators.leapfrog_step`). None
+    extension's clamp applied), so dt_operator <= dt_factor 4/(nu G) (two half kicks). None
     without a gap, for the other extensions or without the operator bound."""
     ext = registry.EXTENSIONS[p.extension]
     if not p.gap or not ext.takeda or not p.stability_bound:
@@ -492,7 +492,7 @@ def gap_bound(p, scene) -> dict:
     e = np.where(r2 < cutoff * cutoff, np.exp(-r2 / h ** 2), 0.0)
     beta = ext.beta(p.gap * dx, depth)
     G = 4.0 * kernel.sigma * dx * dx / h ** 4 * float(np.sum(e * (1.0 + ext.takeda * (beta - 1.0))))
-    return {"operator": p.dt_factor * 2.0 / (scene.nu * G)}
+    return {"operator": p.dt_factor * 4.0 / (scene.nu * G)}
 
 
 register_model(Model("lagrangian", "particles", "2D particles sliding with v = 0 (cell lists, pair sums)",

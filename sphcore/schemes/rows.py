@@ -54,7 +54,7 @@ import math
 import numba
 import numpy as np
 
-from .. import budget, kernels, registry, slip
+from .. import budget, kernels, slip
 from ..cost import SECONDS_PER, Size
 from ..registry import Model, register_model
 from .column import ColumnProblem
@@ -478,7 +478,7 @@ def _refuse(p, ext) -> str | None:
 
 
 def size(p) -> Size:
-    """The cost of a row run (`sphcore.budget`): per evaluation (the integrator's per step) N rows x ~pi r^2
+    """The cost of a row run (`sphcore.budget`): per evaluation (two per step) N rows x ~pi r^2
     lattice terms, r the support in cells; memory: the pair tables and the wall rows. The steady
     solve builds its operator twice from the mean sums (`stationary_problem`), each a pass over
     the N rows x terms."""
@@ -492,7 +492,7 @@ def size(p) -> Size:
         memory += 16.0 * N * N
         build = 2 * SECONDS_PER["mean_sum"] * N * terms
     what, names = budget.with_wall_layers(p, r, f"{N} rows x {terms:.0f} lattice terms", ("h", "hdx"))
-    return Size(memory, build, registry.INTEGRATORS[p.integrator].evaluations * evaluation, what, names)
+    return Size(memory, build, 2 * evaluation, what, names)
 
 
 register_model(Model("lagrangian", "rows", "rows of a lattice sliding rigidly (exact for v = 0 on the lattice)",

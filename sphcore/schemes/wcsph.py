@@ -28,19 +28,21 @@ average of p + rho_f g (x1_w - x1_f), and the density of that pressure
 
 Time stepping: the `leapfrog` integrator's kick-drift-kick. kick(dt/2) adds dt/2
 times the rates of the last evaluation to u, v and (continuity) rho; drift(dt) moves
-x1 and x2 with the kicked velocity; one evaluation per step, at the drifted state. So
-one step is, R^n the rates of the last step's evaluation (at t = 0 those of the start),
+x1 and x2 with the kicked velocity. So one step is
 
-    (u, v, rho)^{n+1/2} = (u, v, rho)^n + dt/2 R^n
+    (u, v, rho)^{n+1/2} = (u, v, rho)^n + dt/2 R(x^n, u^n, v^n, rho^n)
     x^{n+1} = x^n + dt (u, v)^{n+1/2}
-    R^{n+1} = R(x^{n+1}, (u, v, rho)^{n+1/2})
-    (u, v, rho)^{n+1} = (u, v, rho)^{n+1/2} + dt/2 R^{n+1},
+    (u, v, rho)^{n+1} = (u, v, rho)^{n+1/2} + dt/2 R(x^{n+1}, (u, v, rho)^{n+1/2}),
 
-the density kicked like the velocity: what PySPH's LeapFrogIntegrator with
-benchmarks/pysph_peer.py's kick-drift-kick step does. The evaluation tabulates the
-kernel, each fluid pair once, over the Verlet list of `particles.Neighbours`, and
-sums the rates block by block from that table while it is in cache. dt = min(viscous,
-force, operator bounds, ``cfl`` h/(c0 + U)) (`extra_bounds`).
+the density kicked like the velocity: what benchmarks/pysph_peer.py's KDKStep with
+PySPH's EPECIntegrator does. The two evaluations of a step share the positions, so
+the kernel is tabulated once per step, each fluid pair once, over the Verlet list of
+`particles.Neighbours`. The rates at (u, v, rho)^{n+1} for the next first kick are
+what keeps the sound waves of the continuity equation bounded: with the rates of
+(u, v, rho)^{n+1/2} for both kicks (one evaluation per step) the pair (v, rho) is
+advanced by explicit Euler, and a sound wave grows twice as fast per unit time
+(docs/design.md#integrators). dt = min(viscous, force, operator bounds,
+``cfl`` h/(c0 + U)) (`extra_bounds`).
 
 Exact where the next model is: with v = 0 and rho = rho0 the x1 rate is the
 particles model's, so on the lattice wcsph is the rows model up to what compressibility
