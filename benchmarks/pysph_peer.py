@@ -1,7 +1,7 @@
 r"""PySPH 1.0b2 peer of sphcore's plane Poiseuille benchmarks (run with the PySPH venv's python).
 
     /tmp/pysphvenv/bin/python benchmarks/pysph_peer.py --scene viscous|wcsph --h 1/60 --hdx 2 \
-        --L1 1 --steps 200 --threads 1 --out FILE.json
+        --L1 1 --steps 200 --threads 1 [--integrator leapfrog-kdk] --out FILE.json
 
 This script does not import sphcore (PySPH lives in its own venv, built with
 ``bash /work/shared/tools/setup_pysph.sh /tmp/pysphvenv``). It builds the scene
@@ -48,18 +48,8 @@ this kernel, the x component is
     a_a = f + (4 nu sigma V / h^4) sum_b e^{-q^2} [r^2/(r^2 + 0.01 h^2)] (u_b - u_a),
 
 i.e. sphcore's eq. (3) times r^2/(r^2 + eta h^2) pair by pair. Here v = 0 is
-not integrated: no PySPH 1.0b2 step does kick-drift-kick with v = 0 (its
-``VelocityVerletSymplecticWCSPHStep`` is named KDK, see the integrators below),
-so the script defines ``KDKStepV0``: stage1 u += dt/2 au, x += dt u; stage2
-u += dt/2 au (y, v, rho untouched). With PySPH's ``EPECIntegrator``
-(evaluate, stage1, update_domain, evaluate, stage2, update_domain) one step is
-
-    a^n = a(x^n, u^n); u' = u^n + dt/2 a^n; x^{n+1} = x^n + dt u'  (wrapped);
-    u^{n+1} = u' + dt/2 a(x^{n+1}, u'),
-
-exactly sphcore's lagrangian leap-frog (two evaluations per step; sphcore
-evaluates a(x^{n+1}, u^{n+1}) at the end of a step, PySPH at the start of the
-next one).
+not integrated (``KDKStepV0`` below kicks u and drifts x only; y, v and rho stay
+as they are).
 
 Benchmark B, ``--scene wcsph`` (weakly compressible SPH)
 --------------------------------------------------------
@@ -103,23 +93,26 @@ a real particle through a wall has full support):
 dt = min(0.25 h/(c0 + u_max), 0.125 h^2/nu, 0.25 sqrt(h/|f|)), fixed, with
 c0 = --c-sound-factor * u_max, u_max = -gradP/(8 mu) (max |u| at t = 0).
 
-Integrators (``--integrator``)
-------------------------------
-* ``kdk`` (default): ``KDKStep`` (this script) with ``EPECIntegrator``, two
-  evaluations per step: stage1 u += dt/2 au, v += dt/2 av, rho += dt/2 arho,
-  x += dt u, y += dt v; stage2 u += dt/2 au, v += dt/2 av, rho += dt/2 arho.
-  (rho is kicked like the velocity; with summation density arho = 0.)
-  In the viscous scene ``KDKStepV0`` (u, x only).
-* ``leapfrog``: PySPH's ``LeapFrogStep`` with ``LeapFrogIntegrator``, one
-  evaluation per step, drift-kick-drift: x += dt/2 (u + ax); evaluate;
-  u += dt au, rho += dt arho; x += dt/2 (u + ax) (ax = 0 here: no XSPH).
-* ``adami-verlet``: PySPH's ``AdamiVerletStep`` with ``PECIntegrator``, one
-  evaluation per step: u += dt/2 au (previous evaluation), x += dt/2 u;
-  evaluate; x += dt/2 u, u += dt/2 au, rho += dt arho.
-PySPH's ``VelocityVerletSymplecticWCSPHStep`` (stage1 kick, stage2 drift then
-kick) is not offered: PySPH evaluates between the stages, i.e. before the
-drift, so its second kick uses accelerations at the old positions (and it
-never updates rho).
+Integrator (``--integrator leapfrog-kdk``, the only one)
+--------------------------------------------------------
+PySPH's ``LeapFrogIntegrator`` (one_timestep: stage1, update_domain, evaluate,
+stage2, update_domain) with this script's two-stage kick-drift-kick stepper:
+``KDKStep`` (wcsph) stage1 u += dt/2 au, v += dt/2 av, rho += dt/2 arho,
+x += dt u, y += dt v; stage2 u += dt/2 au, v += dt/2 av, rho += dt/2 arho
+(rho kicked like the velocity; with summation density arho = 0), and
+``KDKStepV0`` (viscous) the same for u and x alone. One step is
+
+    u' = u^n + dt/2 a^{n-1/2};  x^{n+1} = x^n + dt u'  (wrapped);
+    a^{n+1/2} = a(x^{n+1}, u');  u^{n+1} = u' + dt/2 a^{n+1/2},
+
+one evaluation per step (counted), whose rates the next step's first kick
+takes (the first step's come from ``integrator.initial_acceleration``, which
+``Solver.solve`` also calls). This is sphcore's ``leapfrog`` integrator
+(``sphcore.integrators.kick_drift_kick``) operation for operation. PySPH's
+own ``LeapFrogStep`` drifts and kicks in another order (drift dt/2, kick dt,
+drift dt/2) and its ``VelocityVerletSymplecticWCSPHStep`` kicks its second
+half with the rates of the old positions (it evaluates between the stages,
+before its drift), so neither is the scheme sphcore steps.
 
 Measured: ms per step (median, min; compile, the initial evaluation and
 --warmup steps excluded), process CPU ms per step, and the split into ``nnps.update`` (binning),
@@ -127,9 +120,12 @@ Measured: ms per step (median, min; compile, the initial evaluation and
 wrapping the Python integrator's ``compute_accelerations``/``update_domain``
 (which is what the compiled integrator calls back); evaluations per step
 (counted); pairs per evaluation (neighbour lists re-queried after the run,
-distances recomputed: q < qc, self pair excluded), at t = 0 and at the end;
+distances recomputed: q < qc, self pair excluded), at t = 0 and at the end
+(``--no-pair-count``: not counted); the compiler and flags of the generated module
+and of the NNPS module, from their debug information (``compiled_modules``);
 and at the snapshot steps the layer-binned profile and slip (see
-``diagnostics``).
+``diagnostics``) and the residual rho0 max |a| of the step's evaluation
+(at x^{n}, u^{n-1/2}).
 """
 from __future__ import annotations
 
@@ -139,6 +135,7 @@ import json
 import math
 import os
 import platform
+import re
 import statistics
 import sys
 import time
@@ -181,7 +178,8 @@ def parse_args(argv=None):
     ap.add_argument("--density", choices=["continuity", "summation"], default="continuity")
     ap.add_argument("--continuity", choices=["basic", "adami"], default="basic")
     ap.add_argument("--volume", choices=["mass", "number"], default="mass")
-    ap.add_argument("--integrator", choices=["kdk", "leapfrog", "adami-verlet"], default="kdk")
+    ap.add_argument("--integrator", choices=["leapfrog-kdk"], default="leapfrog-kdk",
+                    help="LeapFrogIntegrator with this script's kick-drift-kick stepper (see the module doc)")
     ap.add_argument("--dt", type=number, default=None, help="override the time step")
     ap.add_argument("--n-layers", type=number, default=None,
                     help="periodic ghost layers in units of radius_scale h (default: as deep as the scene needs, "
@@ -190,9 +188,8 @@ def parse_args(argv=None):
                     help="PySPH's neighbour search, named as Application's --nnps (default ll: LinkedListNNPS)")
     ap.add_argument("--no-fixed-h", action="store_true",
                     help="let the NNPS recompute h_max at every update (h is constant here: fixed_h=True by default)")
-    ap.add_argument("--props", choices=["minimal", "all"], default="minimal",
-                    help="minimal: only the particle properties the equations and the step read or write; "
-                         "all: also this script's former 19 extra properties (copied into every ghost)")
+    ap.add_argument("--no-pair-count", action="store_true",
+                    help="skip the pair counts from the neighbour lists (a Python loop over the particles, ~1 s)")
     ap.add_argument("--cache-nnps", action="store_true", help="PySPH neighbour caching (default off, as PySPH)")
     ap.add_argument("--omp-schedule", default="dynamic,64", help="as PySPH's Application default")
     ap.add_argument("--check", action="store_true",
@@ -215,6 +212,7 @@ except ImportError as exc:  # one line, then out
              "build it with: bash /work/shared/tools/setup_pysph.sh /tmp/pysphvenv")
 try:
     from compyle.config import get_config
+    from compyle.ext_module import get_ext_extension, get_platform_dir
     from pysph.base.kernels import Gaussian
     from pysph.base import nnps as pysph_nnps
     from pysph.base.nnps import DomainManager
@@ -224,8 +222,8 @@ try:
     from pysph.sph.basic_equations import BodyForce, SummationDensity
     from pysph.sph.basic_equations import ContinuityEquation as BasicContinuity
     from pysph.sph.equation import Group
-    from pysph.sph.integrator import EPECIntegrator, LeapFrogIntegrator, PECIntegrator
-    from pysph.sph.integrator_step import AdamiVerletStep, IntegratorStep, LeapFrogStep
+    from pysph.sph.integrator import LeapFrogIntegrator
+    from pysph.sph.integrator_step import IntegratorStep
     from pysph.sph.wc.basic import TaitEOS
     from pysph.sph.wc.transport_velocity import ContinuityEquation as AdamiContinuity
     from pysph.sph.wc.transport_velocity import (MomentumEquationPressureGradient, SolidWallPressureBC,
@@ -288,7 +286,8 @@ exp = math.exp  # so the kernel also runs as plain Python (PySPH translates it t
 class KDKStepV0(IntegratorStep):
     """Kick-drift | kick for u and x only (v = 0 is not integrated, y stays fixed).
 
-    With EPECIntegrator: a = a(x^n, u^n); u += dt/2 a; x += dt u; a = a(x^{n+1}, u); u += dt/2 a.
+    With LeapFrogIntegrator: u += dt/2 a (the previous step's rates); x += dt u; a = a(x^{n+1}, u);
+    u += dt/2 a.
     """
 
     def initialize(self):
@@ -305,8 +304,8 @@ class KDKStepV0(IntegratorStep):
 class KDKStep(IntegratorStep):
     """Kick-drift | kick for (u, v, rho) and (x, y), rho kicked like the velocity.
 
-    With EPECIntegrator: a = a(x^n, u^n, rho^n); (u, v, rho) += dt/2 (au, av, arho);
-    (x, y) += dt (u, v); a = a(x^{n+1}, u', rho'); (u, v, rho) += dt/2 (au, av, arho).
+    With LeapFrogIntegrator: (u, v, rho) += dt/2 (au, av, arho) (the previous step's rates);
+    (x, y) += dt (u, v); (au, av, arho) = a(x^{n+1}, u', v', rho'); (u, v, rho) += dt/2 (au, av, arho).
     """
 
     def initialize(self):
@@ -327,12 +326,9 @@ class KDKStep(IntegratorStep):
         d_rho[d_idx] += dtb2 * d_arho[d_idx]
 
 
-#: evaluations per step of each integrator's one_timestep (checked against the count)
-INTEGRATORS = {"kdk": (EPECIntegrator, None, 2), "leapfrog": (LeapFrogIntegrator, LeapFrogStep, 1),
-               "adami-verlet": (PECIntegrator, AdamiVerletStep, 1)}
-#: ``--props all``: the properties this script used to add to the fluid (copied into every ghost)
-EXTRA_PROPS = ["arho", "cs", "V", "auhat", "avhat", "awhat", "ax", "ay", "az", "e", "ae", "vmag2",
-               "x0", "y0", "z0", "u0", "v0", "w0", "rho0"]
+#: --integrator: (PySPH integrator, its stepper per scene, evaluations per step of its one_timestep,
+#: checked against the count)
+INTEGRATORS = {"leapfrog-kdk": (LeapFrogIntegrator, {"viscous": KDKStepV0, "wcsph": KDKStep}, 1)}
 #: what get_particle_array gives every array
 DEFAULT_PROPS = {"x", "y", "z", "u", "v", "w", "m", "h", "rho", "p", "au", "av", "aw", "gid", "pid", "tag"}
 EQUATION_METHODS = ("initialize", "initialize_pair", "loop", "loop_all", "post_loop", "reduce")
@@ -460,9 +456,8 @@ def describe_groups(groups):
 
 
 def make_integrator(sc: Scene):
-    cls, step_cls, n_eval = INTEGRATORS[sc.a.integrator]
-    if step_cls is None:
-        step_cls = KDKStepV0 if sc.a.scene == "viscous" else KDKStep
+    cls, steppers, n_eval = INTEGRATORS[sc.a.integrator]
+    step_cls = steppers[sc.a.scene]
     return cls(fluid=step_cls()), step_cls, n_eval
 
 
@@ -538,6 +533,27 @@ def count_pairs(nnps, arrays, h):
         res[f"n_{pa.name}_ghost"] = n_all - n_real
     res["pairs_fluid_dest"] = res["fluid<-fluid"]["pairs"] + res["fluid<-wall"]["pairs"]
     return res
+
+
+def compiler_of(path: str) -> str | None:
+    """The compiler and flags that built the shared object `path`, as its debug information records
+    them (DW_AT_producer, e.g. "GNU C++17 12.2.0 -mtune=generic -march=x86-64 -g -O3 ..."), or None."""
+    try:
+        data = open(path, "rb").read()
+    except OSError:
+        return None
+    found = re.search(rb"GNU C[^\0]* -O[^\0]*", data)
+    return found.group().decode(errors="replace") if found else None
+
+
+def compiled_modules(integrator, nnps) -> dict:
+    """The generated module of the equations and the integrator (compyle builds it into
+    ~/.pysph/source) and PySPH's prebuilt module of the neighbour search: path and compiler flags."""
+    generated = type(integrator.acceleration_evals[0].c_acceleration_eval).__module__
+    paths = {"generated": os.path.join(os.path.expanduser("~"), ".pysph", "source", get_platform_dir(),
+                                       generated + get_ext_extension()),
+             "nnps": sys.modules[type(nnps).__module__].__file__}
+    return {k: {"path": v, "compiler": compiler_of(v)} for k, v in paths.items()}
 
 
 def finite(x):
@@ -711,8 +727,6 @@ def build(a):
     groups = equations(sc)
     integrator, step_cls, n_eval_expected = make_integrator(sc)
     props = needed_props(groups, step_cls)
-    if a.props == "all":
-        props = {"fluid": sorted(set(props["fluid"]) | set(EXTRA_PROPS)), "wall": sorted(set(props["wall"]) | {"wij", "V", "cs"})}
     fluid, wall = sc.arrays(props)
     arrays = [fluid, wall]
     n_layers = a.n_layers if a.n_layers is not None else default_layers(a)
@@ -743,7 +757,7 @@ def main(a):
     arrays = [fluid, wall]
     if a.check:
         return check(a, sc, fluid, wall, kernel, integrator)
-    pairs0 = count_pairs(nnps, arrays, sc.h)
+    pairs0 = None if a.no_pair_count else count_pairs(nnps, arrays, sc.h)
     meter = Meter(integrator, nnps)
     t0 = time.perf_counter()
     integrator.initial_acceleration(0.0, sc.dt)  # Solver.solve does this before its loop
@@ -772,14 +786,7 @@ def main(a):
             cpu_ms.append(1e3 * (c1 - c0))
         if k in snap_steps or k == n_total:
             d = diagnostics(sc, fluid)
-            d.update(step=k, t=t)
-            if a.integrator == "kdk":  # the next step's first evaluation, done now (same result)
-                n_before = meter.n_eval
-                e_before = (meter.t_nnps, meter.t_eval)
-                integrator.compute_accelerations()
-                meter.n_eval = n_before
-                meter.t_nnps, meter.t_eval = e_before
-                d["residual_rho0_max_abs_dudt"] = residual(sc, fluid)
+            d.update(step=k, t=t, residual_rho0_max_abs_dudt=residual(sc, fluid))
             snaps.append(d)
             if not all(np.isfinite(fluid.u)):
                 break
@@ -787,7 +794,7 @@ def main(a):
     run_s = time.perf_counter() - wall0
     n_timed = len(ms)
     evals = meter.n_eval / n_timed if n_timed else None
-    pairs1 = count_pairs(nnps, arrays, sc.h)
+    pairs1 = None if a.no_pair_count else count_pairs(nnps, arrays, sc.h)
 
     out = {
         "tool": "benchmarks/pysph_peer.py", "scene": a.scene, "args": vars(a),
@@ -812,6 +819,7 @@ def main(a):
         "nnps": {"class": NNPS_NAMES[a.nnps], "cache": a.cache_nnps, "fixed_h": not a.no_fixed_h,
                  "domain_n_layers": n_layers},
         "extra_props": props,
+        "compiled_modules": compiled_modules(integrator, nnps),
         "compile_s": compile_s, "initial_eval_s": initial_eval_s,
         "steps": k, "warmup_steps": a.warmup, "timed_steps": n_timed, "t_end": t, "run_s": run_s,
         "ms_per_step": summary(ms),
@@ -821,7 +829,7 @@ def main(a):
             "update_domain": 1e3 * meter.t_domain / n_timed} if n_timed else None,
         "load_average_before": list(load_before), "load_average_after": list(load_after),
         "pairs_t0": pairs0, "pairs_end": pairs1,
-        "pairs_per_evaluation": pairs0["pairs_fluid_dest"],
+        "pairs_per_evaluation": None if pairs0 is None else pairs0["pairs_fluid_dest"],
         "residual_t0_rho0_max_abs_dudt": res0,
         "snapshots": snaps,
     }
