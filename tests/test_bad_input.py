@@ -1110,7 +1110,38 @@ CAMPAIGN = {
     "experiments written through a link (LINK_CASES)": lambda: len(LINK_CASES),
     "walls just out of reach (the rule's edge)": lambda: 1,
     "options a run ignores, said in one note (IGNORED_CASES)": lambda: len(IGNORED_CASES),
+    "the PySPH benchmark's arguments (BENCH_CASES)": lambda: len(BENCH_CASES),
 }
+
+
+#: (argv of `python -m benchmarks.bench_pysph`, words of its one-line refusal)
+BENCH_CASES = [
+    ("steps within PySPH's warm-up", ["--steps", "5"], ["--steps", "5", "below 6", "untimed"]),
+    ("no repeats", ["--repeats", "0"], ["--repeats", "0", "below 1"]),
+    ("no trial steps", ["--trial-steps", "0"], ["--trial-steps", "0"]),
+    ("no trial rounds", ["--trial-repeats", "-1"], ["--trial-repeats", "-1"]),
+    ("negative regulariser", ["--regulariser", "-0.01"], ["--regulariser", "-0.01"]),
+    ("regulariser not a number", ["--regulariser", "nan"], ["--regulariser", "nan"]),
+]
+
+
+@pytest.mark.parametrize("argv, words", [c[1:] for c in BENCH_CASES], ids=[c[0] for c in BENCH_CASES])
+def test_the_pysph_benchmark_refuses_bad_arguments_before_any_run(argv, words, monkeypatch, tmp_path):
+    """One line naming the argument and its value, before PySPH is looked for or anything is run
+    or written."""
+    import sys
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))  # the benchmarks package
+    from benchmarks import bench_pysph
+
+    monkeypatch.setattr(bench_pysph, "OUT", tmp_path / "bench_pysph.md")
+    monkeypatch.setattr(bench_pysph, "pysph_missing", lambda: pytest.fail("PySPH looked for before the check"))
+    with pytest.raises(SystemExit) as refused:
+        bench_pysph.main(argv)
+    message = str(refused.value.code)
+    assert len(message.splitlines()) == 1, message
+    for word in words:
+        assert word in message, (word, message)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_campaign_size():
