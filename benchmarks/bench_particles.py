@@ -1,29 +1,33 @@
 r"""The leap-frog step of the `particles` and `wcsph` models: ms per step, throughput, what bounds it.
 
-A step is kick, drift, evaluate, kick, evaluate (`sphcore.integrators.leapfrog`); both
-evaluations see the same positions. The package keeps a Verlet list (the particles
-sorted by cell, each target's candidates within the cutoff plus a skin, rebuilt when a
-pair distance may have changed by more than the skin), tabulates the kernel once per
-step and per fluid pair (the half table) and evaluates twice from the tables
+A step is `sphcore.integrators.kick_drift_kick`: kick dt/2, drift dt, evaluate, kick
+dt/2, one evaluation per step. The package keeps a Verlet list (the particles sorted by
+cell, each target's candidates within the cutoff plus a skin, rebuilt when a pair
+distance may have changed by more than the skin), tabulates the kernel once per
+evaluation and per fluid pair (the half table) and sums from the tables
 (`particles.Neighbours`, docs/schemes.md). The reference is the step of 8f25100
 (`benchmarks.previous_step`: every drift re-sorts, re-scans the cells and tabulates every
-ordered candidate; each evaluation sums every ordered pair).
+ordered candidate; each evaluation sums every ordered pair), stepped by the same
+`kick_drift_kick`.
 
 Both run the same steps from the same state, at the run's dt, at 1 and 2 threads,
-interleaved `--repeats` times (best of each; the machine is shared: the 1-minute load
-average before and after each timing is in the table); warm-ups outside the timings.
-They must agree to rounding (max |u_new - u_ref| / max |u| < 1e-12).
+interleaved `--repeats` times (the median of each; the machine is shared: the 1-minute
+load average before and after each timing is in the table); warm-ups outside the
+timings. They must agree to rounding (max |u_new - u_ref| / max |u| < 1e-12).
 
 Throughput counts what it times. "full-step" pairs/s/thread divide the pairs of a
-whole step (both evaluations; the neighbour list's upkeep, the exponential and the
+whole step (its evaluation; the neighbour list's upkeep, the exponential and the
 tabulation included) by the step's time and the threads: "ordered" counts every (a, b)
 a fluid particle sums (fluid and wall sources, self excluded), "unique" each fluid
-pair once plus the fluid-wall pairs. "table-sum" pairs/s/thread (secondary) time one
-evaluation from the tables alone (no exponential, no tabulation).
+pair once plus the fluid-wall pairs.
 
-The last section measures what bounds the step: the exponential's throughput over a
-long contiguous array, the memory bandwidth of a streaming read and of a copy, and the
-step's parts (tabulation, one evaluation) with the bytes of the tables they stream.
+The parts of the step are timed inside the step sequence itself (the model's kick, drift
+and evaluate and its list's rebuild and tabulate wrapped by a clock, `StepClock`), so
+they add up to the step: the evaluation splits into the list's rebuild, the tabulation
+and the rest (wall values or states and the pair sums; the wcsph model fills the fluid
+pairs' half table inside its sums), and what lies outside the parts is listed too. The
+last section sets them beside what bounds them: the exponential's throughput over a long
+contiguous array and the memory bandwidth of a streaming read and of a copy.
 
 Run from the repository root::
 
@@ -37,6 +41,7 @@ import argparse
 import math
 import os
 import platform
+import statistics
 import time
 from pathlib import Path
 
@@ -101,72 +106,97 @@ def measure(h: float, n_steps: int, repeats: int) -> tuple[list[dict], list[str]
         steps(new, dt, 2), steps(old, dt, 2)  # compile / load, outside the timings
         for t in threads:
             numba.set_num_threads(t)
-            best = {"8f25100 (reference)": math.inf, "Verlet half tables": math.inf}
-            loads = {k: [] for k in best}
-            per_step, rebuilds = {}, 0
+            times = {"8f25100 (reference)": [], "Verlet half tables": []}
+            loads = {k: [] for k in times}
+            per_step, rebuilds = {}, []
             for _ in range(repeats):
-                for label, m in zip(best, (old, new)):
+                for label, m in zip(times, (old, new)):
                     before = os.getloadavg()[0]
                     pairs0, rebuilds0 = m.pairs, new.neighbours.rebuilds
-                    seconds = steps(m, dt, n_steps)
+                    times[label].append(steps(m, dt, n_steps))
                     loads[label].append((before, os.getloadavg()[0]))
-                    if seconds < best[label]:
-                        best[label] = seconds
-                        per_step[label] = (m.pairs - pairs0) / n_steps
-                        if m is new:
-                            rebuilds = new.neighbours.rebuilds - rebuilds0
+                    per_step[label] = (m.pairs - pairs0) / n_steps
+                    if m is new:
+                        rebuilds.append(new.neighbours.rebuilds - rebuilds0)
             # the unique share of the ordered pairs, from the current tables (it hardly changes in n_steps)
             unique = per_step["Verlet half tables"] * unique_pairs(new.neighbours) / new.neighbours.pairs
             u_ref, u_new = in_lattice_order(old), in_lattice_order(new)
             diff = float(np.max(np.abs(u_new - u_ref)) / np.max(np.abs(u_ref)))
             if diff > 1e-12:
                 raise AssertionError(f"{model} {ext}: new and reference u differ by {diff:.1e} of max |u|")
-            for label, seconds in best.items():
+            for label, seconds in times.items():
                 lo = min(b for b, _ in loads[label])
                 hi = max(a for _, a in loads[label])
                 rows.append(dict(case=f"{model}, {ext}, regulariser {reg:g}, jitter {jitter:g}", threads=t, code=label,
-                                 ms=1e3 * seconds / n_steps, pairs=per_step[label], unique=unique, load=(lo, hi),
-                                 diff=diff, rebuilds=rebuilds if label.startswith("Verlet") else None))
+                                 ms=1e3 * statistics.median(seconds) / n_steps, ms_min=1e3 * min(seconds) / n_steps,
+                                 ms_max=1e3 * max(seconds) / n_steps, pairs=per_step[label], unique=unique,
+                                 load=(lo, hi), diff=diff,
+                                 rebuilds=f"{min(rebuilds)}-{max(rebuilds)}" if label.startswith("Verlet") else None))
         numba.set_num_threads(threads[-1])
     for t in threads:  # the real integrator, from sphcore.run (measure and observe included), U0M
         for model in ("particles", "wcsph"):
             p = RunParams(scheme="lagrangian", model=model, extension="U0M", h=h, hdx=2.0, L1=1.0, tol=1e-300,
                           threads=t)
             dt = sphcore.run(p.replace(t_max=1e-9)).dt
-            best_run = min((sphcore.run(p.replace(t_max=n_steps * dt * (1 - 1e-9))) for _ in range(repeats)),
-                           key=lambda r: r.wall_time_s)
-            notes.append(f"`sphcore.run` ({model}, U0M, {best_run.steps} steps, {t} thread(s), measure and observe "
-                         f"included): {1e3 * best_run.wall_time_s / best_run.steps:.2f} ms per step, "
-                         f"{best_run.pairs / best_run.wall_time_s / t:.3g} full-step ordered pairs/s/thread.")
+            runs = [sphcore.run(p.replace(t_max=n_steps * dt * (1 - 1e-9))) for _ in range(repeats)]
+            ms = statistics.median(1e3 * r.wall_time_s / r.steps for r in runs)
+            per_step = runs[0].pairs / (runs[0].steps + 1)  # the run's evaluations: the first and one a step
+            notes.append(f"`sphcore.run` ({model}, U0M, {runs[0].steps} steps, {t} thread(s), measure and observe "
+                         f"included): {ms:.2f} ms per step (median of {repeats}), {per_step / (ms * 1e-3) / t:.3g} "
+                         "full-step ordered pairs/s/thread.")
     return rows, notes
 
 
-def measure_parts(h: float, repeats: int) -> list[dict]:
-    """Per model (U0M, regulariser 0, lattice): the tabulation (kernel tables at the current
-    positions, list kept), one evaluation from the tables, the rebuild of the list, and the
-    table-sum pairs/s/thread of an evaluation (secondary: no exponential, no tabulation)."""
+class StepClock:
+    """The time of each part of a model's step, taken where the part runs in the step sequence:
+    the model's kick, drift and evaluate and its Verlet list's rebuild and tabulate are wrapped
+    (instance attributes over the methods) to add their time to `seconds`."""
+
+    PARTS = (("model", "kick"), ("model", "drift"), ("model", "evaluate"), ("neighbours", "rebuild"),
+             ("neighbours", "tabulate"))
+
+    def __init__(self, model):
+        self.seconds = {name: 0.0 for _, name in self.PARTS}
+        self.calls = {name: 0 for _, name in self.PARTS}
+        for owner, name in self.PARTS:
+            obj = model if owner == "model" else model.neighbours
+            setattr(obj, name, self._timed(getattr(obj, name), name))
+
+    def _timed(self, method, name):
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                self.seconds[name] += time.perf_counter() - t0
+                self.calls[name] += 1
+        return timed
+
+
+def measure_parts(h: float, n_steps: int, repeats: int) -> list[dict]:
+    """Per model (U0M, regulariser 0, lattice) and thread count: `repeats` runs of n_steps steps of
+    `kick_drift_kick` with a `StepClock`; the step's time and its parts per step over all of them
+    (kick, drift, the evaluation's rebuild, tabulation and rest, and the time outside the parts)."""
     rows = []
     for model in ("particles", "wcsph"):
-        new, _, dt = build(model, "U0M", 0.0, 0.0, h)
-        steps(new, dt, 2)
-        nb, more = new.neighbours, getattr(new, "more", None)
-        parts = {"tabulation": lambda: nb.tabulate(new.fluid, new.wall_points),
-                 "evaluation": new.evaluate,
-                 "rebuild": lambda: nb.rebuild(new.fluid, new.wall_points, more)}
         for t in [t for t in (1, 2) if t <= numba.config.NUMBA_NUM_THREADS]:
             numba.set_num_threads(t)
-            best = {k: math.inf for k in parts}
+            new, _, dt = build(model, "U0M", 0.0, 0.0, h)
+            steps(new, dt, 2)
+            clock = StepClock(new)
+            nb, total = new.neighbours, 0.0
             before = os.getloadavg()[0]
             for _ in range(repeats):
-                for k, fn in parts.items():
-                    t0 = time.perf_counter()
-                    for _ in range(5):
-                        fn()
-                    best[k] = min(best[k], (time.perf_counter() - t0) / 5)
-            rows.append(dict(model=model, threads=t, **{k: 1e3 * v for k, v in best.items()},
-                             ordered=nb.pairs, unique=unique_pairs(nb), slots=int(nb.ff.offs[-1]),
-                             load=(before, os.getloadavg()[0])))
-    numba.set_num_threads(max(r["threads"] for r in rows))
+                total += steps(new, dt, n_steps)
+            n = repeats * n_steps
+            sec = clock.seconds
+            parts = {"kick (both)": sec["kick"], "drift": sec["drift"], "rebuild": sec["rebuild"],
+                     "tabulate": sec["tabulate"], "rest of the evaluation": sec["evaluate"] - sec["rebuild"] - sec["tabulate"],
+                     "outside the parts": total - sec["kick"] - sec["drift"] - sec["evaluate"]}
+            rows.append(dict(model=model, threads=t, step=1e3 * total / n, **{k: 1e3 * v / n for k, v in parts.items()},
+                             rebuilds=clock.calls["rebuild"], steps=n, ordered=nb.pairs, unique=unique_pairs(nb),
+                             slots=int(nb.ff.offs[-1]), load=(before, os.getloadavg()[0])))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return rows
 
 
@@ -240,13 +270,14 @@ def table(rows: list[dict], notes: list[str], h: float, n_steps: int, repeats: i
         f"<!-- made by `python -m benchmarks.bench_particles`, sphcore {sphcore.__version__} "
         f"git {io.provenance()['git_commit']} -->",
         "",
-        f"{n_steps} steps (2 evaluations each), best of {repeats} interleaved repeats; "
+        f"{n_steps} steps of `integrators.kick_drift_kick` (1 evaluation each), the median (min - max) of {repeats} "
+        "interleaved repeats; "
         f"`{platform.processor() or platform.machine()}`, {os.cpu_count()} CPUs shared with other jobs "
         f"(load: the 1-minute load average, lowest before and highest after a timing), numba {numba.__version__} "
         f"({numba.threading_layer()} threading layer). Pairs: fluid-fluid and fluid-wall within the cutoff, self "
-        "excluded. Full-step pairs/s/thread: the pairs of both evaluations over the whole step's time (list upkeep, "
-        "exponential, tabulation included); ordered: every pair each fluid particle sums, unique: each fluid pair "
-        "once plus the fluid-wall pairs. Rebuilds: of the Verlet list, in the best timing's steps.",
+        "excluded. Full-step pairs/s/thread: the pairs of the step's evaluation over the median step time (list "
+        "upkeep, exponential, tabulation included); ordered: every pair each fluid particle sums, unique: each fluid "
+        "pair once plus the fluid-wall pairs. Rebuilds: of the Verlet list, in each repeat's steps (range).",
         "",
         "| case | threads | code | ms/step | reference/new | full-step ordered pairs/s/thread "
         "| full-step unique pairs/s/thread | ordered pairs/step | rebuilds | load | max rel. diff of u |",
@@ -256,25 +287,34 @@ def table(rows: list[dict], notes: list[str], h: float, n_steps: int, repeats: i
         ref = next(q for q in rows if q["case"] == r["case"] and q["threads"] == r["threads"]
                    and q["code"].startswith("8f25100"))
         sec = r["ms"] * 1e-3 * r["threads"]
-        lines.append(f"| {r['case']} | {r['threads']} | {r['code']} | {r['ms']:.2f} | {ref['ms'] / r['ms']:.2f} "
+        lines.append(f"| {r['case']} | {r['threads']} | {r['code']} | {r['ms']:.2f} ({r['ms_min']:.2f} - "
+                     f"{r['ms_max']:.2f}) | {ref['ms'] / r['ms']:.2f} "
                      f"| {r['pairs'] / sec:.3g} | {r['unique'] / sec:.3g} | {r['pairs']:.0f} "
                      f"| {'-' if r['rebuilds'] is None else r['rebuilds']} | {r['load'][0]:.2f} -> {r['load'][1]:.2f} "
                      f"| {r['diff']:.1e} |")
     return "\n".join(lines + [""] + [f"- {n}" for n in notes]) + "\n"
 
 
-def parts_table(rows: list[dict], skins: list[dict], bounds: dict, h: float, n_steps: int) -> str:
-    lines = ["", f"## Parts of the step (U0M, on the lattice, h = 1/{round(1 / h)})", "",
-             "Tabulation: the kernel tables at the current positions with the list kept (the half table of the "
-             "fluid pairs, the fluid-wall tables); evaluation: one evaluation from the tables (wall values or states, "
-             "pair sums); rebuild: wrap, sort by cell, spans. Table-sum pairs/s/thread (secondary): one evaluation's "
-             "ordered pairs over its time alone, without the exponential and the tabulation.", "",
-             "| model | threads | tabulation (ms) | evaluation (ms) | rebuild (ms) | half-table slots | unique pairs "
-             "| table-sum ordered pairs/s/thread | load |", "|---|---|---|---|---|---|---|---|---|"]
+PART_NAMES = ("kick (both)", "drift", "rebuild", "tabulate", "rest of the evaluation", "outside the parts")
+
+
+def parts_table(rows: list[dict], skins: list[dict], bounds: dict, h: float, n_steps: int, repeats: int) -> str:
+    lines = ["", f"## Parts of the step (U0M, on the lattice, h = 1/{round(1 / h)}, {repeats} x {n_steps} steps)", "",
+             "Each part timed where it runs inside the step sequence (`StepClock`), per step over all the steps; "
+             "the parts add up to the step. Rebuild: wrap, sort by cell, spans of the Verlet list (only in the "
+             "steps whose drift used up the skin); tabulate: the kernel tables at the current positions (particles: "
+             "the fluid pairs' half table and the fluid-wall tables; wcsph: the fluid-wall tables, its fluid pairs' "
+             "half table is filled inside its sums); rest of the evaluation: the list's skin check, the wall values "
+             "or states and the pair sums; outside the parts: the step's own Python around them. Pair-sum "
+             "pairs/s/thread (secondary): one evaluation's ordered pairs over the rest of the evaluation.", "",
+             "| model | threads | step (ms) | " + " | ".join(f"{k} (ms)" for k in PART_NAMES)
+             + " | rebuilds | half-table slots | unique pairs | pair-sum ordered pairs/s/thread | load |",
+             "|---|---|---|" + "---|" * len(PART_NAMES) + "---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['model']} | {r['threads']} | {r['tabulation']:.2f} | {r['evaluation']:.2f} "
-                     f"| {r['rebuild']:.2f} | {r['slots']} | {r['unique']} "
-                     f"| {r['ordered'] / (r['evaluation'] * 1e-3) / r['threads']:.3g} "
+        lines.append(f"| {r['model']} | {r['threads']} | {r['step']:.2f} | "
+                     + " | ".join(f"{r[k]:.3f}" for k in PART_NAMES)
+                     + f" | {r['rebuilds']} in {r['steps']} | {r['slots']} | {r['unique']} "
+                     f"| {r['ordered'] / (r['rest of the evaluation'] * 1e-3) / r['threads']:.3g} "
                      f"| {r['load'][0]:.2f} -> {r['load'][1]:.2f} |")
     lines += ["", f"## The skin (wcsph, U0M, jitter 0.3, 1 thread, {5 * n_steps} steps)", "",
               "| skin / h | ms/step | rebuilds | half-table slots | load |", "|---|---|---|---|---|"]
@@ -282,18 +322,18 @@ def parts_table(rows: list[dict], skins: list[dict], bounds: dict, h: float, n_s
         lines.append(f"| {r['skin']:g} | {r['ms']:.2f} | {r['rebuilds']} | {r['slots']} "
                      f"| {r['load'][0]:.2f} -> {r['load'][1]:.2f} |")
     one = {r["model"]: r for r in rows if r["threads"] == 1}
-    exp_ms = {m: 1e3 * r["slots"] / bounds["exp_per_s"] for m, r in one.items()}
-    table_mb = {m: 8e-6 * r["slots"] for m, r in one.items()}
     lines += ["", "## What bounds the step (1 thread)", "",
               f"- exp_neg: {bounds['exp_per_s']:.3g} exponentials/s over 10^6 arguments in cache; memory: "
               f"{bounds['read_GBs']:.1f} GB/s streaming read, {bounds['copy_GBs']:.1f} GB/s copy (64 MB arrays; load "
               f"{bounds['load'][0]:.2f} -> {bounds['load'][1]:.2f}).",
               ]
     for m, r in one.items():
-        lines.append(f"- {m}: the tabulation computes {r['slots']} exponentials ({exp_ms[m]:.2f} ms at that rate) "
-                     f"and writes {table_mb[m]:.1f} MB of table; an evaluation reads that table "
-                     f"({1e3 * table_mb[m] / 1e3 / bounds['read_GBs']:.2f} ms at the read bandwidth) against "
-                     f"{r['evaluation']:.2f} ms measured; tabulation {r['tabulation']:.2f} ms measured.")
+        exp_ms = 1e3 * r["slots"] / bounds["exp_per_s"]
+        table_mb = 8e-6 * r["slots"]
+        lines.append(f"- {m}: the half table has {r['slots']} slots, one exponential each ({exp_ms:.2f} ms at that "
+                     f"rate), {table_mb:.1f} MB of table ({table_mb / bounds['read_GBs']:.2f} ms to read at the read "
+                     f"bandwidth); in the step: tabulate {r['tabulate']:.2f} ms, rest of the evaluation "
+                     f"{r['rest of the evaluation']:.2f} ms, the whole step {r['step']:.2f} ms.")
     return "\n".join(lines) + "\n"
 
 
@@ -306,8 +346,8 @@ def main(argv=None):
     h = parse_number(args.h, "h")
     rows, notes = measure(h, args.steps, args.repeats)
     text = table(rows, notes, h, args.steps, args.repeats) + parts_table(
-        measure_parts(h, args.repeats), measure_skins(h, args.steps, args.repeats), measure_bounds(args.repeats), h,
-        args.steps)
+        measure_parts(h, args.steps, args.repeats), measure_skins(h, args.steps, args.repeats),
+        measure_bounds(args.repeats), h, args.steps, args.repeats)
     print(text)
     write_report(OUT, text)
 

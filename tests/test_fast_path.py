@@ -153,3 +153,24 @@ def test_the_list_is_rebuilt_when_the_skin_is_used_up():
     fast.evaluate()
     assert nb.rebuilds == rebuilds + 2
     assert np.all((fast.fluid.x1 >= 0) & (fast.fluid.x1 < lat.grid.period))
+
+
+@pytest.mark.parametrize("model", ["particles", "wcsph"])
+def test_the_step_clock_times_the_parts_of_the_step_without_changing_it(model):
+    """benchmarks/bench_particles.py's StepClock, which times the parts inside the step sequence:
+    the clocked model steps to the same state bit for bit as an unclocked one, its parts are those
+    of one evaluation a step (two kicks, one drift, one evaluation and one tabulation), and the
+    evaluation's time holds the rebuilds' and tabulations' (nothing counted twice or outside)."""
+    from benchmarks.bench_particles import StepClock
+
+    clocked, _, dt, _ = models(model, "U0M", h=1 / 15, L1=0.5, jitter=0.3)
+    plain, _, _, _ = models(model, "U0M", h=1 / 15, L1=0.5, jitter=0.3)
+    clock = StepClock(clocked)
+    seconds = leapfrog(clocked, dt, 120)
+    leapfrog(plain, dt, 120)
+    assert np.array_equal(clocked.fluid.u, plain.fluid.u) and np.array_equal(clocked.fluid.x1, plain.fluid.x1)
+    assert clock.calls["kick"] == 240 and clock.calls["drift"] == 120 and clock.calls["evaluate"] == 120
+    assert clock.calls["tabulate"] == 120 and 1 <= clock.calls["rebuild"] < 120
+    t = clock.seconds
+    assert t["evaluate"] >= t["rebuild"] + t["tabulate"] > 0
+    assert seconds >= t["kick"] + t["drift"] + t["evaluate"]
