@@ -44,7 +44,7 @@ and wall b within the cutoff, self excluded), once per evaluation, times the eva
 per step each code does (counted: 1 for both), over the step's time: the whole step,
 neighbour search, kernel and everything else included. sphcore's count is its own
 (`RunResult.pairs`, every evaluation of the run), PySPH's is recounted from its
-neighbour lists at the start and at the end of the run (their mean). The wcsph wall-pressure sums (wall <- fluid) are
+neighbour lists at the start and at the end of its first round's runs (their mean). The wcsph wall-pressure sums (wall <- fluid) are
 not counted on either side.
 
 2 threads: sphcore's 2-thread step against its own 1-thread step (medians of the same
@@ -312,7 +312,8 @@ def measure(steps: int, repeats: int, regulariser: float, trial_steps: int, tria
             s = res[scene]
             for t in (1, 2):
                 sp = run_sphcore(sphcore_params(scene, regulariser, t), steps, s["dt"])
-                py = run_pysph(scene, s["pysph_threads_1"] if t == 1 else t, steps, s["dt"], regulariser, s["nnps"])
+                py = run_pysph(scene, s["pysph_threads_1"] if t == 1 else t, steps, s["dt"], regulariser, s["nnps"],
+                               count_pairs=k == 0)  # the same pairs in every round: counted in the first
                 s["runs"]["sphcore", t].append(sp)
                 s["runs"]["pysph", t].append(py)
                 say(f"round {k + 1} {scene} {t} thread(s): sphcore {sp['ms']:.2f}, PySPH "
@@ -413,13 +414,14 @@ def table(res: dict, steps: int, repeats: int, regulariser: float, trial_steps: 
             lo, hi = ratios(py_runs, sp_runs)
             mode = "serial build" if (t == 1 and s["pysph_threads_1"] == 0) else f"OpenMP, {t} thread(s)"
             sp_rate = rate(sp["median"], statistics.median(r["pairs_per_eval"] for r in sp_runs), sp_runs[0]["evals"])
-            py_rate = rate(py["median"], statistics.median(r["pairs_per_eval"] for r in py_runs), py_runs[0]["evals"])
+            py_rate = rate(py["median"], py_runs[0]["pairs_per_eval"], py_runs[0]["evals"])
             lines.append(f"| {scene} | {t} | {fmt_ms(sp, 2)} | {fmt_ms(py, 1)} | **{py['median'] / sp['median']:.1f}** "
                          f"({lo:.1f} - {hi:.1f}) | {sp_rate:.3g} | {py_rate:.3g} | {s['nnps']}, "
                          f"{s['peer']['nnps']['domain_n_layers']:g} ghost layer(s), {mode} | {fmt_load(sp['load'])} "
                          f"| {fmt_load(py['load'])} |")
     lines += ["", "Per thread, the 2-thread rows' pair evaluations/s are half the above. What each code counts "
-              "per evaluation (its count, the median over the rounds), and unique pairs (each fluid pair once plus "
+              "per evaluation (sphcore: its own count, the median over the rounds; PySPH: recounted from its neighbour "
+              "lists in the first round), and unique pairs (each fluid pair once plus "
               "the fluid-wall pairs, from PySPH's lists), for comparison with other codes' counts:", "",
               "| scene | sphcore ordered pairs/evaluation | PySPH ordered pairs/evaluation | of them fluid-wall "
               "| unique pairs/evaluation | evaluations/step sphcore, PySPH |", "|---|---|---|---|---|---|"]
@@ -428,7 +430,7 @@ def table(res: dict, steps: int, repeats: int, regulariser: float, trial_steps: 
         pe = s["peer"]["pairs_end"]
         unique = pe["fluid<-fluid"]["pairs"] // 2 + pe["fluid<-wall"]["pairs"]
         lines.append(f"| {scene} | {statistics.median(r['pairs_per_eval'] for r in sp_runs):.0f} "
-                     f"| {statistics.median(r['pairs_per_eval'] for r in py_runs):.0f} | {pe['fluid<-wall']['pairs']} "
+                     f"| {py_runs[0]['pairs_per_eval']:.0f} | {pe['fluid<-wall']['pairs']} "
                      f"| {unique} | {sp_runs[0]['evals']:g}, {py_runs[0]['evals']:g} |")
     lines += ["", "## Agreement after the same steps (1 thread)", "",
               "| scene | dt (s) | steps | slip sphcore | slip PySPH | slip diff / u_max | max profile diff / u_max "
