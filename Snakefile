@@ -14,16 +14,12 @@ import copy
 import os
 import sys
 
+import snakemake.common.configfile
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
 from snakemake_interface_executor_plugins.settings import DeploymentMethod
 
 min_version("9.0")
-
-
-# the workflow's own config, wherever the working directory is (--directory); a --configfile
-# overrides it key by key (a config complete in itself: add --replace-workflow-config)
-configfile: f"{workflow.basedir}/config.yaml"
 
 
 # every job imports the sphcore of this checkout, the one the source hashes cover
@@ -32,11 +28,20 @@ os.environ.update(PYTHONPATH=os.pathsep.join(p for p in [workflow.basedir, os.ge
 from sphcore import pipeline, sources  # noqa: E402
 from sphcore.schemes import KINDS  # noqa: E402  (the numba warm-ups, one per kind of model)
 
+# a YAML config file is read by libyaml, not by Snakemake's pure-Python reader (pipeline.config_reader)
+snakemake.common.configfile._load_configfile = pipeline.config_reader(snakemake.common.configfile._load_configfile)
+
+
+# the workflow's own config, wherever the working directory is (--directory); a --configfile
+# overrides it key by key (a config complete in itself: add --replace-workflow-config)
+configfile: f"{workflow.basedir}/config.yaml"
+
 try:  # a config complete in itself (`standalone: true`) stands without config.yaml
     if pipeline.standalone(workflow.config_settings.overwrite_config):
         config.clear()
         config.update(copy.deepcopy(workflow.config_settings.overwrite_config))
-    PLAN = pipeline.load(config, workflow.basedir)
+    # the plan as the last look kept it, when nothing it is made from changed (pipeline.plan_key)
+    PLAN = pipeline.load(config, workflow.basedir, cache=pipeline.CACHE)
     if workflow.is_main_process:  # (a cluster's job steps read the workflow while the manifest is written)
         pipeline.check_folder(PLAN)  # nothing written through a link
         pipeline.check_manifest(PLAN)
@@ -53,7 +58,13 @@ PYTHON = "python" if CONDA else sys.executable
 # (a job step that is not told its target jobs checks every run: slower, the same jobs for its own runs)
 TARGET_JOBS = None if workflow.is_main_process else getattr(getattr(workflow, "dag_settings", None), "target_jobs", None)
 TARGETS = pipeline.runs_of_jobs(PLAN, {spec.rulename for spec in TARGET_JOBS}) if TARGET_JOBS else None
-JOBS = PLAN.jobs(pipeline.check_runs(PLAN, code=HASH["sim"], paths=TARGETS))
+TODO = pipeline.check_runs(PLAN, code=HASH["sim"], paths=TARGETS)
+if pipeline.short_of_memory(PLAN, TODO):  # the config error naming the run's key, as a plan afresh finds it
+    try:
+        PLAN = pipeline.load(config, workflow.basedir)
+    except pipeline.ConfigError as exc:
+        raise WorkflowError(str(exc)) from None
+JOBS = PLAN.jobs(TODO)
 
 
 report: "workflow/report/workflow.rst"
@@ -76,6 +87,6 @@ rule all:
     default_target: True
     localrule: True
     input:
-        PLAN.outputs(),
+        PLAN.targets(),
     message:
         f"all: {PLAN.counts()} in {ROOT}"

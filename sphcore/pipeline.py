@@ -31,16 +31,18 @@ from __future__ import annotations
 import copy
 import dataclasses
 import itertools
+import json
 import math
 import os
 import pathlib
+import pickle
 import re
 import shlex
 import string
 
 import psutil
 
-from . import cli, driver, extensions, integrators, io, schemes
+from . import cli, driver, extensions, integrators, io, schemes, sources
 from .io import label
 from .params import SCENES, Estimate, ParameterError, RunParams, check_resources, parse_number
 
@@ -155,6 +157,38 @@ def read_yaml(path) -> dict:
     return yaml.load(pathlib.Path(path).read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
 
 
+def config_reader(original):
+    """Snakemake's reader of config files (``snakemake.common.configfile._load_configfile``: JSON, else
+    YAML through yte on PyYAML's pure-Python loader, 0.27 s for config.yaml) made faster for a YAML
+    file without yte templating: libyaml's safe loader (:func:`read_yaml`) reads it into the same
+    mapping in 13 ms. A JSON file (read first, as Snakemake does), a yte template (``__use_yte__``),
+    a file libyaml's safe loader refuses (a Python tag, bad YAML) and anything not a path are read
+    by `original`, as before."""
+    import collections
+
+    def read(configpath_or_obj, filetype="Config"):
+        if isinstance(configpath_or_obj, (str, pathlib.Path)):
+            try:
+                text = pathlib.Path(configpath_or_obj).read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError):
+                return original(configpath_or_obj, filetype)
+            try:
+                return json.loads(text, object_pairs_hook=collections.OrderedDict)
+            except ValueError:
+                pass
+            import yaml
+
+            try:
+                value = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+            except yaml.YAMLError:
+                value = None
+            if isinstance(value, dict) and "__use_yte__" not in value:
+                return value
+        return original(configpath_or_obj, filetype)
+
+    return read
+
+
 def schema() -> dict:
     """The config schema with the registries' choices filled in."""
     sch = read_yaml(SCHEMA)
@@ -243,17 +277,21 @@ def load_plugins(config: dict) -> None:
             fail(f"extensions.{name}", str(exc))
 
 
+def check_size(config: dict) -> None:
+    """ConfigError when `config` holds more than MAX_CONFIG_VALUES values with its aliases expanded."""
+    size = expanded_size(config)
+    if size > MAX_CONFIG_VALUES:
+        raise ConfigError(f"config error: the config holds {size:.3g} values with its YAML aliases expanded, more "
+                          f"than {MAX_CONFIG_VALUES} (aliases nested in aliases?)")
+
+
 def validate(config: dict) -> dict:
     """A copy of `config` checked against the schema, with its defaults filled in; its plug-ins
     (``extensions``) are loaded first, so that its sweeps may name them."""
     import jsonschema
 
     load_plugins(config)
-
-    size = expanded_size(config)
-    if size > MAX_CONFIG_VALUES:
-        raise ConfigError(f"config error: the config holds {size:.3g} values with its YAML aliases expanded, more "
-                          f"than {MAX_CONFIG_VALUES} (aliases nested in aliases?)")
+    check_size(config)
 
     base = jsonschema.Draft202012Validator
 
@@ -482,6 +520,8 @@ class Plan:
         self.placement: dict[str, Placement] = {}
         self.products: dict[str, Product] = {}
         self.available = psutil.virtual_memory().available  # the memory every run is held against
+        self.key = self.look_record = None  # set by `load` with a cache: check_runs keeps its look record
+        self._manifest = None
         self._grid()
         self._figures()
         self._tables()
@@ -692,9 +732,13 @@ class Plan:
         return f"{self.root}/runs/{io.MANIFEST}"
 
     def manifest_text(self) -> str:
-        folder = pathlib.PurePosixPath(self.manifest).parent
-        return io.manifest_text((str(pathlib.PurePosixPath(path).relative_to(folder)), self.experiment, *origin,
-                                 io.recorded_key(self.runs[path])) for path, origin in self.origin.items())
+        """The manifest's text (made once: the cached plan keeps it)."""
+        if self._manifest is None:
+            folder = pathlib.PurePosixPath(self.manifest).parent
+            self._manifest = io.manifest_text((str(pathlib.PurePosixPath(path).relative_to(folder)), self.experiment,
+                                               *origin, io.recorded_key(self.runs[path]))
+                                              for path, origin in self.origin.items())
+        return self._manifest
 
     def same_as(self, other: "Plan") -> bool:
         """True when both plans make the same runs and the same products from them."""
@@ -717,6 +761,12 @@ class Plan:
         made = [pr for pr in self.products.values() if not pr.on_demand]
         runs = {p for scheme in self.grid.values() for p in scheme} | {p for pr in made for p in pr.inputs}
         return sorted(runs | {self.manifest} | {f for pr in made for f in pr.outputs.values()})
+
+    def targets(self) -> list[str]:
+        """The inputs of the rule `all`: :meth:`outputs` but the run files that a product among them
+        reads (that product's rule asks for them: Snakemake looks at each file once less)."""
+        read = {p for pr in self.products.values() if not pr.on_demand for p in pr.inputs}
+        return [f for f in self.outputs() if f not in read]
 
     def made_by_all(self) -> tuple[list[str], list[Product]]:
         """The run files and the products `snakemake all` makes (docs/pipeline.md#what-all-makes):
@@ -755,14 +805,34 @@ def standalone(overrides: dict) -> bool:
     return value
 
 
-def load(config: dict, basedir=None) -> Plan:
+def load(config: dict, basedir=None, cache=None) -> Plan:
     """The Plan of a config; basedir (the workflow's folder) must be the checkout sphcore is
     imported from, so that the source hashes cover the code the jobs run. The experiment of
-    the workflow's config.yaml is refused to a config that makes other runs or products."""
+    the workflow's config.yaml is refused to a config that makes other runs or products.
+
+    With `cache` (a folder), the plan is kept there under :func:`plan_key` and read back by the
+    next call whose key is the same (:func:`cached_plan`; docs/pipeline.md, "A look that does
+    nothing"): the same Plan, none of its checks done again."""
     base_dir = ROOT if basedir is None else pathlib.Path(basedir).resolve()
     if base_dir != ROOT:
         raise ConfigError(f"config error: sphcore is imported from {ROOT}, not from this workflow's "
                           f"checkout {base_dir}")
+    if cache is None:
+        return _load(config, base_dir)
+    key = plan_key(config, base_dir)
+    name = config.get("experiment")
+    path = pathlib.Path(cache, f"plan-{name}.pickle") if isinstance(name, str) and NAME.match(name) else None
+    plan = cached_plan(path, key) if path else None
+    if plan is None:
+        plan = _load(config, base_dir)
+        plan.manifest_text()  # kept with the plan: a look does not write it again
+        if path:
+            write_cache(path, pickle.dumps((key, plan), protocol=pickle.HIGHEST_PROTOCOL))
+    plan.key, plan.look_record = key, pathlib.Path(cache, f"look-{plan.experiment}.json").resolve()
+    return plan
+
+
+def _load(config: dict, base_dir: pathlib.Path) -> Plan:
     plan = Plan(config)
     base_config = read_yaml(base_dir / BASE_CONFIG)
     plan.base_experiment = paper = base_config.get("experiment")
@@ -776,6 +846,75 @@ def load(config: dict, basedir=None) -> Plan:
                                f"runs or products than it does ({first_difference(plan.config, base.config)}): "
                                f"name its own experiment (experiment: NAME) to write {RESULTS}/NAME instead")
     return plan
+
+
+# -- the cached plan: a look that does nothing builds none (docs/pipeline.md) ------------------
+
+#: where the Snakefile keeps each experiment's plan and look record, in Snakemake's own folder of
+#: the working directory (a cache: deleting it costs one plan and one reading of each run file)
+CACHE = ".snakemake/sphcore"
+#: what a cached plan is, in :func:`plan_key`: a sphcore that pickles another Plan changes it
+CACHE_FORMAT = 1
+
+
+def plan_key(config: dict, base_dir: pathlib.Path) -> str:
+    """SHA-256 of everything a Plan of `config` is made from, beside the config itself (its repr:
+    every key, value, type and order): every sphcore source (`sources.everything`, the cost
+    estimate's included), the config schema and config.yaml's bytes, the extensions registered
+    (the built-in ones, the installed and the config's plug-ins with their coefficients: the
+    config's are loaded here, ConfigError naming a bad one), the Python, jsonschema and PyYAML
+    versions, the checkout and the working directory (the lengths `check_length` checks) and its
+    file system. Not in it: the memory free now (a look that makes runs plans afresh, the
+    Snakefile)."""
+    import hashlib
+    import importlib.metadata
+    import sys
+
+    load_plugins(config)
+    check_size(config)
+    parts = (CACHE_FORMAT, sys.version, sources.everything(), *(hashlib.sha256(p.read_bytes()).hexdigest() for p in
+             (SCHEMA, base_dir / BASE_CONFIG)), [repr(e) for e in extensions.REGISTRY.values()],
+             [importlib.metadata.version(n) for n in ("jsonschema", "PyYAML")], str(ROOT), os.getcwd(),
+             os.stat(".").st_dev, repr(config))
+    return hashlib.sha256(repr(parts).encode()).hexdigest()
+
+
+def cached_plan(path: pathlib.Path, key: str) -> Plan | None:
+    """The Plan kept in `path` under `key`; None when there is none, it was kept under another
+    key, or it cannot be read (cut short, damaged, of classes no longer there): then it is built."""
+    try:
+        with open(path, "rb") as f:
+            kept, plan = pickle.load(f)
+        return plan if kept == key and isinstance(plan, Plan) else None
+    except Exception:  # noqa: BLE001  (any damage: a pickle cut short raises almost anything)
+        return None
+
+
+def short_of_memory(plan: Plan, pending) -> bool:
+    """True when `plan` came from the cache (:func:`load`) and a run of `pending` needs more memory
+    than this machine has free now (its Placement's estimate): a plan built now refuses it."""
+    if plan.key is None or not pending:
+        return False
+    return max(plan.placement[run].memory for run in pending) > psutil.virtual_memory().available
+
+
+def write_cache(path: pathlib.Path, data: bytes) -> None:
+    """Write `data` to `path` atomically (a temporary file beside it, renamed over it), its folder
+    made if need be; a folder that takes no file keeps none (nothing is lost but time)."""
+    import tempfile
+
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{path.name}.", suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException as exc:  # the temporary file goes on any error or signal
+        if tmp is not None:
+            pathlib.Path(tmp).unlink(missing_ok=True)
+        if not isinstance(exc, OSError):
+            raise
 
 
 def check_folder(plan: Plan, root=".") -> None:
@@ -824,6 +963,8 @@ def check_manifest(plan: Plan, root=".") -> None:
     columns), is written again by its rule (its lines changed)."""
     path = pathlib.Path(root, plan.manifest)
     if path.exists():
+        if path.read_bytes() == plan.manifest_text().encode():  # this plan's own manifest (a look at a complete tree)
+            return
         try:
             io.read_manifest(path)
         except io.RunFileError as exc:
@@ -842,19 +983,42 @@ def runs_of_jobs(plan: Plan, rules) -> list[str]:
     return [path for path, where in plan.placement.items() if RUN_RULE + where.job in rules]
 
 
+def read_look_record(plan: Plan, key: str) -> dict:
+    """{run file: its stamp} of the look record of `plan` (:func:`check_runs`) when it was kept
+    under `key`; {} when there is none, it is of another key, or it cannot be read."""
+    if plan.look_record is None:
+        return {}
+    try:
+        kept = json.loads(plan.look_record.read_text())
+        made = kept["made"] if kept["key"] == key else {}
+        return made if isinstance(made, dict) else {}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+
+
 def check_runs(plan: Plan, root=".", stream=None, code: str | None = None, paths=None) -> dict[str, str]:
     """{run file: why it must be made} of the runs of `plan` (or of `paths` among them) under `root`
     whose file is missing (MISSING), damaged or incomplete (`io.check`; one warning line each),
     made by other simulation code than `code` (`sources.hashes`; the file records its own), or
     holding another run than the plan's (a default changed). Every other run is made already and
     is not made again. Opens only the files changed since they verified (`io.checked`, the
-    verification record of docs/data.md) and changes no run file (a dry run may call it)."""
+    verification record of docs/data.md) and changes no run file (a dry run may call it).
+
+    A plan of `load` with a cache keeps a *look record* (:attr:`Plan.look_record`): the stamp
+    (`io._stamp`: size, times, inode, device) of each run file this check found made, once that
+    stamp is SETTLE_S old, under the plan's key, `code`, the reader of the files and `root`. A file
+    whose stamp is the recorded one is made, and not looked at again; any other is checked as above."""
     import sys
+    import time
 
     stream = sys.stderr if stream is None else stream
     out, other_code, other_runs = {}, [], []
-    runs = {run: pathlib.Path(root, run) for run in (plan.runs if paths is None else paths)}
-    found = io.checked([path for path in runs.values() if path.exists()])
+    stamps = {run: io._stamp(os.path.join(root, run)) for run in (plan.runs if paths is None else paths)}
+    key = f"{plan.key} {code} {io._reader()} {os.path.abspath(root)}"
+    made = read_look_record(plan, key)
+    known = {run for run, stamp in stamps.items() if stamp is not None and made.get(run) == stamp}
+    runs = {run: pathlib.Path(root, run) for run in stamps if run not in known}  # to check
+    found = io.checked([path for run, path in runs.items() if stamps[run] is not None])
     for run, path in runs.items():
         if path not in found:
             out[run] = MISSING
@@ -875,6 +1039,14 @@ def check_runs(plan: Plan, root=".", stream=None, code: str | None = None, paths
         elif code is not None and attrs.get("simulation_code") != code:
             out[run] = f"made by other simulation code ({attrs.get('simulation_code', 'not recorded')})"
             other_code.append(run)
+    if plan.look_record is not None:  # the runs found made, once their stamps settled (io.SETTLE_S)
+        now = time.time_ns()
+        made_now = {run: stamp for run, stamp in stamps.items() if stamp is not None and run not in out and
+                    (run in known or now - stamp[2] > io.SETTLE_S * 1e9 and io._stamp(runs[run]) == stamp)}
+        if paths is not None:  # the runs of some jobs: the others as recorded
+            made_now = {**{run: stamp for run, stamp in made.items() if run not in stamps}, **made_now}
+        if made_now != made:
+            write_cache(plan.look_record, json.dumps({"key": key, "made": made_now}).encode())
     if other_code:
         print(f"sphcore: {len(other_code)} run file(s) were made by other simulation code (e.g. {other_code[0]}): "
               "their jobs make them again", file=stream)

@@ -38,3 +38,10 @@ def hashes() -> dict:
     report = [p for p in files if p.relative_to(PACKAGE).parts[0] == REPORTS]
     sim = [p for p in files if p not in post and p not in report]
     return {"sim": _digest(sim), "post": _digest(post), "report": _digest(report)}
+
+
+@functools.lru_cache(maxsize=1)
+def everything() -> str:
+    """SHA-256 (16 hex digits) of every sphcore source, the UNHASHED ones included: what a plan is
+    made from (`pipeline.plan_key`)."""
+    return _digest(sorted(PACKAGE.rglob("*.py")))

@@ -2,6 +2,7 @@
 import copy
 import dataclasses
 import io as text_io
+import os
 import re
 import shlex
 from pathlib import Path
@@ -456,3 +457,159 @@ def test_the_reserved_names_are_the_committed_folders_of_results_but_the_papers(
     committed = {Path(line).parts[1] for line in proc.stdout.splitlines() if len(Path(line).parts) > 2}
     paper = yaml.safe_load((pipeline.ROOT / "config.yaml").read_text())["experiment"]
     assert set(pipeline.RESERVED) == committed - {paper}
+
+
+# -- the cached plan and the look record (docs/pipeline.md, "A look that does nothing") ----------
+
+@pytest.fixture
+def builds(monkeypatch):
+    """The configs `pipeline.load` builds a Plan of (not read from its cache), in order."""
+    made = []
+    build = pipeline._load
+
+    def counted(config, base_dir):
+        made.append(config)
+        return build(config, base_dir)
+
+    monkeypatch.setattr(pipeline, "_load", counted)
+    return made
+
+
+def test_a_cached_plan_is_the_plan_a_build_makes(tmp_path, builds):
+    first = pipeline.load(CI, cache=tmp_path)
+    again = pipeline.load(CI, cache=tmp_path)
+    fresh = pipeline.load(CI)
+    assert len(builds) == 2  # the first look and the load without a cache; not the second look
+    assert again.same_as(fresh) and again.manifest_text() == fresh.manifest_text()
+    assert again.config == fresh.config and again.jobs().keys() == fresh.jobs().keys() and again.key == first.key
+
+
+def _plugin_file(path, beta_max):
+    path.write_text((ROOT / "examples" / "takeda_clamp2.py").read_text().replace("beta_max=2.0",
+                                                                                  f"beta_max={beta_max}"))
+    return str(path)
+
+
+def _edited_config(config, tmp_path, monkeypatch):
+    config["continuous"]["h"] = [*config["continuous"]["h"], "1/12"]
+
+
+def _edited_source(config, tmp_path, monkeypatch):  # as if a sphcore module (e.g. cost.py) were edited
+    monkeypatch.setattr(sources, "everything", lambda: "0" * 16)
+
+
+def _edited_plugin(config, tmp_path, monkeypatch):  # its file edited; a new process registers it again
+    _plugin_file(tmp_path / "plug.py", 1.75)
+    monkeypatch.delitem(extensions.REGISTRY, "TAKC2")
+
+
+def _edited_base_config(config, tmp_path, monkeypatch):
+    copy_ = tmp_path / "config.yaml"
+    copy_.write_text((ROOT / "config.yaml").read_text() + "\n# an edit\n")
+    monkeypatch.setattr(pipeline, "BASE_CONFIG", str(copy_))
+
+
+def _edited_schema(config, tmp_path, monkeypatch):
+    copy_ = tmp_path / "schema.yaml"
+    copy_.write_text(pipeline.SCHEMA.read_text() + "\n# an edit\n")
+    monkeypatch.setattr(pipeline, "SCHEMA", copy_)
+
+
+@pytest.mark.parametrize("edit", [_edited_config, _edited_source, _edited_plugin, _edited_base_config, _edited_schema],
+                         ids=["config", "a source", "a plug-in's coefficient", "config.yaml", "the schema"])
+def test_a_stale_cached_plan_is_built_again(edit, tmp_path, builds, monkeypatch):
+    config = copy.deepcopy(CI)
+    config["extensions"] = {"TAKC2": _plugin_file(tmp_path / "plug.py", 2.0)}
+    first = pipeline.load(config, cache=tmp_path / "cache")
+    edit(config, tmp_path, monkeypatch)
+    again = pipeline.load(config, cache=tmp_path / "cache")
+    assert len(builds) == 2 and again.key != first.key
+    fresh = pipeline.load(config)
+    assert again.same_as(fresh) and again.manifest_text() == fresh.manifest_text()
+    assert pipeline.load(config, cache=tmp_path / "cache").key == again.key and len(builds) == 3  # kept again
+    if edit is _edited_plugin:  # the plug-in's runs are other runs: their keys carry its coefficients
+        assert {p for p, r in fresh.runs.items() if r.extension == "TAKC2"}.isdisjoint(first.runs)
+    if edit is _edited_config:
+        assert len(set(again.runs) - set(first.runs)) == 8
+
+
+@pytest.mark.parametrize("damage", [
+    lambda path: path.write_bytes(path.read_bytes()[: path.stat().st_size // 2]),  # cut short
+    lambda path: path.write_bytes(b"not a pickle"),
+    lambda path: path.write_bytes(pipeline.pickle.dumps(("0" * 64, {"not": "a plan"}))),
+    lambda path: path.write_bytes(pipeline.pickle.dumps((pipeline.plan_key(CI, ROOT), {"not": "a plan"}))),
+    lambda path: path.write_bytes(path.read_bytes().replace(b"sphcore.pipeline", b"sphcore.pipelinX")),  # no class
+], ids=["cut short", "garbage", "another key", "no plan", "a class gone"])
+def test_a_damaged_cached_plan_is_ignored_and_written_again(damage, tmp_path, builds):
+    pipeline.load(CI, cache=tmp_path)
+    damage(tmp_path / "plan-ci.pickle")
+    again = pipeline.load(CI, cache=tmp_path)
+    assert len(builds) == 2 and again.same_as(pipeline.load(CI))
+    pipeline.load(CI, cache=tmp_path)
+    assert len(builds) == 3  # the load without a cache; the cache was written again
+
+
+def test_a_cache_that_cannot_be_written_costs_only_time(tmp_path, builds):
+    (tmp_path / "file").write_text("")
+    for _ in range(2):
+        assert pipeline.load(CI, cache=tmp_path / "file" / "cache").same_as(pipeline.load(CI))
+    assert len(builds) == 4 and [p.name for p in tmp_path.iterdir()] == ["file"]
+
+
+def test_a_changed_run_file_is_found_though_the_look_record_holds_it(tmp_path, monkeypatch):
+    """The look record spares a look the verification of each file whose stamp it holds; a file
+    changed since (its data, an attribute, another run renamed onto its name, deleted), even with
+    its size and mtime as they were, is verified again and found."""
+    import netCDF4
+
+    import sphcore
+
+    monkeypatch.setattr(io, "SETTLE_S", 0.0)
+    plan = pipeline.load(CI, cache=tmp_path / "cache")
+    runs = [_find(plan, "grid", scheme="eulerian", extension=e, h=h, integrator="euler")
+            for e, h in (("ASM", 0.1), ("ASM", 1 / 15), ("U0M", 0.1), ("U0M", 1 / 15), ("TAK", 0.1))]
+    for path in runs:
+        (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
+        io.write(sphcore.run(plan.runs[path]), tmp_path / path)
+    code = sources.hashes()["sim"]
+    assert pipeline.check_runs(plan, tmp_path, code=code, paths=runs) == {}
+    read = []
+    checked = io.checked
+    monkeypatch.setattr(io, "checked", lambda paths, *a, **k: read.extend(paths) or checked(paths, *a, **k))
+    assert pipeline.check_runs(plan, tmp_path, code=code, paths=runs) == {} and read == []  # none read again
+
+    data, attr, renamed, onto, deleted = (tmp_path / p for p in runs)
+    for path, change in ((data, lambda nc: nc["u"].__setitem__(slice(None), nc["u"][:] + 1.0)),
+                         (attr, lambda nc: nc.setncattr("mu", 2.0))):
+        st = path.stat()
+        with netCDF4.Dataset(path, "a") as nc:
+            change(nc)
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    os.replace(renamed, onto)
+    deleted.unlink()
+    found = pipeline.check_runs(plan, tmp_path, text_io.StringIO(), code=code, paths=runs)
+    assert set(found) == {runs[0], runs[1], runs[2], runs[3], runs[4]}, found
+    assert found[runs[2]] == found[runs[4]] == pipeline.MISSING and found[runs[3]].startswith("holds another run")
+    assert found[runs[0]].startswith("damaged (") and found[runs[1]].startswith(("damaged (", "holds another run"))
+    assert set(read) == {data, attr, onto}
+
+
+def test_the_config_reader_reads_what_snakemake_s_reads_and_leaves_it_the_rest(tmp_path):
+    from snakemake.common import configfile
+
+    original = configfile._load_configfile
+    read = pipeline.config_reader(original)
+    for path in (ROOT / "config.yaml", ROOT / "tests" / "config.ci.yaml"):
+        assert read(str(path)) == original(str(path)) and read(path) == original(path)
+    as_json = tmp_path / "c.yaml"
+    as_json.write_text('{"experiment": "x", "n": 1e5}')  # JSON first, as Snakemake: 1e5 a float, not YAML's text
+    assert read(as_json) == original(as_json) and read(as_json)["n"] == 1e5
+    asked = []
+    sentinel = pipeline.config_reader(lambda path, filetype="Config": asked.append(path) or {"by": "original"})
+    others = {"yte": "__use_yte__: true\nn: ?(1 + 1)\n", "python tag": "n: !!python/tuple [1, 2]\n",
+              "bad": "a: [1\n", "a list": "- 1\n"}
+    for name, text in others.items():
+        (tmp_path / f"{name}.yaml").write_text(text)
+        assert sentinel(str(tmp_path / f"{name}.yaml")) == {"by": "original"}, name
+    assert read(tmp_path / "yte.yaml") == {"n": 2}
+    assert len(asked) == len(others)
