@@ -87,6 +87,6 @@ rule all:
     default_target: True
     localrule: True
     input:
-        PLAN.targets(),
+        PLAN.targets(TODO),
     message:
         f"all: {PLAN.counts()} in {ROOT}"

@@ -762,11 +762,13 @@ class Plan:
         runs = {p for scheme in self.grid.values() for p in scheme} | {p for pr in made for p in pr.inputs}
         return sorted(runs | {self.manifest} | {f for pr in made for f in pr.outputs.values()})
 
-    def targets(self) -> list[str]:
-        """The inputs of the rule `all`: :meth:`outputs` but the run files that a product among them
-        reads (that product's rule asks for them: Snakemake looks at each file once less)."""
+    def targets(self, pending) -> list[str]:
+        """The inputs of the rule `all`: :meth:`outputs` but the run files made already that a
+        product among them reads (its rule names them, and Snakemake need not look at them twice).
+        The runs of `pending` (:func:`check_runs`) stay: Snakemake makes a missing input of a
+        product whose files are up to date only when a target asks for it."""
         read = {p for pr in self.products.values() if not pr.on_demand for p in pr.inputs}
-        return [f for f in self.outputs() if f not in read]
+        return [f for f in self.outputs() if f not in read or f in pending]
 
     def made_by_all(self) -> tuple[list[str], list[Product]]:
         """The run files and the products `snakemake all` makes (docs/pipeline.md#what-all-makes):

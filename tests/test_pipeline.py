@@ -613,3 +613,15 @@ def test_the_config_reader_reads_what_snakemake_s_reads_and_leaves_it_the_rest(t
         assert sentinel(str(tmp_path / f"{name}.yaml")) == {"by": "original"}, name
     assert read(tmp_path / "yte.yaml") == {"n": 2}
     assert len(asked) == len(others)
+
+
+def test_all_names_the_runs_to_make_and_leaves_the_made_ones_to_the_products_that_read_them(plan):
+    """Snakemake makes a missing input of a product whose files are up to date only when a target
+    asks for it: the rule all names every run to make, and no run made already that a product reads."""
+    runs, products = plan.made_by_all()
+    read = {p for pr in products for p in pr.inputs}
+    pending = {runs[0]: pipeline.MISSING, runs[-1]: "damaged (...)"}
+    targets = plan.targets(pending)
+    assert set(runs) - set(targets) == read - set(pending) and set(pending) <= set(targets)
+    assert set(targets) - set(runs) == set(plan.outputs()) - set(runs)  # the manifest and every product's files
+    assert set(plan.targets(dict.fromkeys(runs, pipeline.MISSING))) == set(plan.outputs())
