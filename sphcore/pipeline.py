@@ -160,7 +160,7 @@ def read_yaml(path) -> dict:
 def config_reader(original):
     """Snakemake's reader of config files (``snakemake.common.configfile._load_configfile``: JSON, else
     YAML through yte on PyYAML's pure-Python loader, 0.27 s for config.yaml) made faster for a YAML
-    file without yte templating: libyaml's safe loader (:func:`read_yaml`) reads it into the same
+    file without yte templating: libyaml's safe loader (as in :func:`read_yaml`) reads it into the same
     mapping in 13 ms. A JSON file (read first, as Snakemake does), a yte template (``__use_yte__``),
     a file libyaml's safe loader refuses (a Python tag, bad YAML) and anything not a path are read
     by `original`, as before."""
