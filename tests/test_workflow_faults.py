@@ -155,8 +155,9 @@ def test_ctrl_c_in_snakemake_leaves_no_temporary_file(built):
     """SIGINT to the whole process group, as a terminal's Ctrl-C: every run job stops, and no
     run file is half-written nor any .NAME.nc.RANDOM.tmp left behind."""
     workdir, _, _ = built
-    # the claims report's lagrangian jobs: seven run jobs, two readers
-    victims = sorted(workdir / p for j in PLAN.jobs().values() if j.name.startswith("lagrangian_claims_lagrangian")
+    # two of the claims report's lagrangian run jobs (4 runs each, seconds long), which -j2 runs at once
+    victims = sorted(workdir / p for j in PLAN.jobs().values()
+                     if j.name in ("lagrangian_claims_lagrangian_particles_U0M", "lagrangian_claims_lagrangian_wcsph_U0M")
                      for p in j.runs)
     for path in victims:
         path.unlink()
