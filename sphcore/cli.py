@@ -30,8 +30,8 @@ import numpy as np
 from . import budget, driver, extensions, integrators, io, kernels, registry, schemes
 from .cost import START_S, count, duration, size
 from .errors import ParameterError
-from .params import (DENSITY, LAPLACIANS, LONG_RUN_S, SCENES, WALL_DENSITY, RunParams, _show, check_resources,
-                     parse_number)
+from .params import (DEFAULTS, DENSITY, LAPLACIANS, LONG_RUN_S, SCENES, WALL_DENSITY, RunParams, _show,
+                     check_resources, parse_number)
 
 
 class UsageError(Exception):
@@ -224,7 +224,7 @@ def _default(field: str) -> str:
     if field in ("model", "integrator"):
         attr = f"default_{field}"
         return "the scheme's: " + ", ".join(f"{s.name} {getattr(s, attr)}" for s in schemes.SCHEMES.values())
-    value = {f.name: f.default for f in dataclasses.fields(RunParams)}[field]
+    value = DEFAULTS[field]
     if value is None:
         return "as many as the kernel support needs"
     if isinstance(value, bool):
@@ -340,9 +340,8 @@ def _prepare(args: argparse.Namespace, prog: str, threads: int | None = None, sa
             io.check_replace(args.out, params)
     except ParameterError as exc:
         raise UsageError(f"{prog}: error: {_flagged(exc)}") from None
-    defaults = {f.name: f.default for f in dataclasses.fields(RunParams)}
     for name, why in params.ignored.items():
-        if getattr(params, name) != defaults[name]:
+        if getattr(params, name) != DEFAULTS[name]:
             _note(prog, f"{FLAGS[name]} {getattr(params, name):g} changes nothing: {why} (the run's key leaves it out)")
     if cost.seconds > LONG_RUN_S:
         print(f"{prog}: note: {args.out}: this run may take {cost.describe()}; a run that converges stops "

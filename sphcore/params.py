@@ -264,9 +264,8 @@ class RunParams:
               lambda: f"laplacian: unknown {self.laplacian!r} (choose from {', '.join(LAPLACIANS)})")
         refused = model.refuse(self, ext) if model.refuse else None
         check(refused is None, refused)
-        defaults = {f.name: f.default for f in dataclasses.fields(self)}
         for name in MODEL_OPTIONS:
-            check(getattr(self, name) == defaults[name] or name in model.options,
+            check(getattr(self, name) == DEFAULTS[name] or name in model.options,
                   lambda: f"{name}: not an option of the {self.scheme} {self.model} model "
                   f"(models that take it: {', '.join(registry.models_with(name)) or 'none'})")
         check(self.wall_layers is None or not ext.k_mirror or self.wall_layers <= self.n_cells,
@@ -383,6 +382,9 @@ def wall_reach(p: RunParams, ext) -> str | None:
             f"the walls would act on nothing ({fix})")
 
 
+#: {field: its default} of every RunParams field (dataclasses.MISSING for h, hdx, scheme, extension)
+DEFAULTS = {f.name: f.default for f in dataclasses.fields(RunParams)}
+
 #: usual values of the fields without a default (h, hdx) or whose default switches a feature off
 #: (gap 0: the lattice's own dx/2), for `most_unusual`
 TYPICAL = {"h": 0.05, "hdx": 20.0, "gap": 0.5}
@@ -391,7 +393,7 @@ TYPICAL = {"h": 0.05, "hdx": 20.0, "gap": 0.5}
 def most_unusual(p: RunParams, names) -> str:
     """The one of `names` whose value in `p` is furthest, in orders of magnitude, from its default
     (or TYPICAL) value; the first of `names` on a tie."""
-    defaults = {f.name: f.default for f in dataclasses.fields(RunParams)} | TYPICAL
+    defaults = DEFAULTS | TYPICAL
 
     def distance(name):
         value, ref = getattr(p, name), defaults.get(name)
