@@ -905,19 +905,30 @@ def _load_record(folder: pathlib.Path, reader: str) -> dict:
 
 
 def _write_record(folder: pathlib.Path, reader: str, files: dict) -> None:
-    """Write the verification record of `folder` atomically (a temporary file, rename), its entries
-    of files no longer there left out; a folder that takes no file keeps none (nothing is lost but time)."""
-    tmp = None
+    """Write the verification record of `folder` (:func:`write_cache`), its entries of files no
+    longer there left out."""
     try:
         present = set(os.listdir(folder))
-        text = json.dumps({"reader": reader, "files": {n: e for n, e in sorted(files.items()) if n in present}})
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f"{RECORD}.", suffix=".tmp")
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
+    except OSError:
+        return
+    text = json.dumps({"reader": reader, "files": {n: e for n, e in sorted(files.items()) if n in present}})
+    write_cache(folder / RECORD, text.encode())
+
+
+def write_cache(path: pathlib.Path, data: bytes) -> None:
+    """Write `data` to `path` atomically (a temporary file beside it with the usual permissions,
+    renamed over it), its folder made if need be; a folder that takes no file keeps none: a cache
+    (the verification record, the pipeline's plan and look record) loses nothing but time."""
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{path.name}.", suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, folder / RECORD)
+        os.replace(tmp, path)
     except BaseException as exc:  # the temporary file goes on any error or signal
         if tmp is not None:
             pathlib.Path(tmp).unlink(missing_ok=True)

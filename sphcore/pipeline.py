@@ -829,7 +829,7 @@ def load(config: dict, basedir=None, cache=None) -> Plan:
         plan = _load(config, base_dir)
         plan.manifest_text()  # kept with the plan: a look does not write it again
         if path:
-            write_cache(path, pickle.dumps((key, plan), protocol=pickle.HIGHEST_PROTOCOL))
+            io.write_cache(path, pickle.dumps((key, plan), protocol=pickle.HIGHEST_PROTOCOL))
     plan.key, plan.look_record = key, pathlib.Path(cache, f"look-{plan.experiment}.json").resolve()
     return plan
 
@@ -898,25 +898,6 @@ def short_of_memory(plan: Plan, pending) -> bool:
     if plan.key is None or not pending:
         return False
     return max(plan.placement[run].memory for run in pending) > psutil.virtual_memory().available
-
-
-def write_cache(path: pathlib.Path, data: bytes) -> None:
-    """Write `data` to `path` atomically (a temporary file beside it, renamed over it), its folder
-    made if need be; a folder that takes no file keeps none (nothing is lost but time)."""
-    import tempfile
-
-    tmp = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{path.name}.", suffix=".tmp")
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException as exc:  # the temporary file goes on any error or signal
-        if tmp is not None:
-            pathlib.Path(tmp).unlink(missing_ok=True)
-        if not isinstance(exc, OSError):
-            raise
 
 
 def check_folder(plan: Plan, root=".") -> None:
@@ -1048,7 +1029,7 @@ def check_runs(plan: Plan, root=".", stream=None, code: str | None = None, paths
         if paths is not None:  # the runs of some jobs: the others as recorded
             made_now = {**{run: stamp for run, stamp in made.items() if run not in stamps}, **made_now}
         if made_now != made:
-            write_cache(plan.look_record, json.dumps({"key": key, "made": made_now}).encode())
+            io.write_cache(plan.look_record, json.dumps({"key": key, "made": made_now}).encode())
     if other_code:
         print(f"sphcore: {len(other_code)} run file(s) were made by other simulation code (e.g. {other_code[0]}): "
               "their jobs make them again", file=stream)
