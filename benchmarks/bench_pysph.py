@@ -91,8 +91,9 @@ import numba
 import numpy as np
 
 from benchmarks import write_report
+from benchmarks.bench_particles import steps as leapfrog_steps
 import sphcore
-from sphcore import RunParams, driver, integrators, io
+from sphcore import RunParams, driver, io
 from sphcore.schemes import particle_loops
 
 OUT = Path("results/reports/bench_pysph.md")
@@ -286,14 +287,11 @@ def run_equal(a, b) -> tuple[bool, float]:
 
 
 def particle_state(p: RunParams, steps: int) -> dict:
-    """The particle arrays after `steps` leap-frog steps (`integrators.kick_drift_kick` and the closing
-    evaluation) on sphcore.run's model of p (`driver.build`: the model evaluated at its initial state),
-    on p.threads threads."""
+    """The particle arrays after `steps` leap-frog steps (`bench_particles.steps`) on sphcore.run's
+    model of p (`driver.build`: the model evaluated at its initial state), on p.threads threads."""
     numba.set_num_threads(p.threads)
     model, _, (dt, _, _) = driver.build(p, driver.resolve(p))
-    for _ in range(steps):
-        integrators.kick_drift_kick(model, dt)
-        model.evaluate()
+    leapfrog_steps(model, dt, steps)
     state = {name: getattr(model.fluid, name).copy() for name in ("x1", "x2", "u")}
     if p.model == "wcsph":
         state.update(v=model.v.copy(), rho=model.rho.copy())
