@@ -89,11 +89,37 @@ def _ours(py_func) -> bool:
     return (getattr(py_func, "__module__", "") or "").split(".")[0] == "sphcore"
 
 
+def _locator():
+    """numba's locator of sphcore's functions: the cache folder of the source state, then the
+    file's folder in the package (``sphcore/schemes``), and not, as numba's own locators, a hash of
+    the file's absolute path. The folder's name already holds the hash of every source, and numba
+    keys each entry on the hash of the file's content and of the function's bytecode, so a second
+    copy of the same sources (another clone, a worktree) loads the first one's compiled code."""
+    from numba.core import caching, config
+
+    package = pathlib.Path(__file__).resolve().parent.parent
+
+    class SourceStateLocator(caching.UserProvidedCacheLocator):
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            within = pathlib.Path(py_file).resolve().parent.relative_to(package)
+            self._cache_path = os.path.join(config.CACHE_DIR, *within.parts)
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if not (_ours(py_func) and pathlib.Path(py_file).resolve().is_relative_to(package)):
+                return None  # numba's own locators
+            return super().from_function(py_func, py_file)
+
+    return SourceStateLocator
+
+
 def _install_hooks() -> None:
     from numba.core import caching, dispatcher
 
     if getattr(dispatcher.Dispatcher.enable_caching, "_sphcore", False):
         return
+    caching.CacheImpl._locator_classes.insert(0, _locator())
     enable_caching = dispatcher.Dispatcher.enable_caching
     load_overload = caching.Cache.load_overload
     save_overload = caching.Cache.save_overload

@@ -343,6 +343,28 @@ def test_a_truncated_cache_file_costs_a_recompile_and_one_warning(tmp_path):
 
 
 @pytest.mark.slow  # a cold numba compile in a subprocess
+def test_a_second_copy_of_the_same_sources_loads_the_first_ones_cache(tmp_path):
+    """Another clone of the same commit compiles nothing: the cache is found by the source state
+    and the file's place in the package, not by the clone's path; an edited copy compiles anew."""
+    env = clean_env(XDG_CACHE_HOME=tmp_path / "cache")
+    for name in ("one", "two", "edited"):
+        shutil.copytree(ROOT / "sphcore", tmp_path / name / "sphcore", ignore=shutil.ignore_patterns("__pycache__"))
+    with open(tmp_path / "edited" / "sphcore" / "version.py", "a") as f:
+        f.write("# another source state\n")
+
+    def entries():
+        return {p: p.stat().st_mtime_ns for p in (tmp_path / "cache").rglob("*.nb[ic]")}
+
+    assert tiny_run(tmp_path / "a.nc", {**env, "PYTHONPATH": str(tmp_path / "one")}, cwd=tmp_path) == []
+    first = entries()
+    assert first
+    assert tiny_run(tmp_path / "b.nc", {**env, "PYTHONPATH": str(tmp_path / "two")}, cwd=tmp_path) == []
+    assert entries() == first  # loaded: not one entry compiled or written again
+    assert tiny_run(tmp_path / "c.nc", {**env, "PYTHONPATH": str(tmp_path / "edited")}, cwd=tmp_path) == []
+    assert len(entries()) == 2 * len(first)  # a folder of its own for the edited sources
+
+
+@pytest.mark.slow  # a cold numba compile in a subprocess
 def test_a_cache_on_a_full_disk_is_one_warning(tiny_disk, tmp_path):
     warnings = tiny_run(tmp_path / "a.nc", clean_env(XDG_CACHE_HOME=tiny_disk))
     assert len(warnings) == 1 and "No space left on device" in warnings[0], warnings
