@@ -113,14 +113,27 @@ def _as_float(typingctx, bits):
     return types.float64(types.int64), codegen
 
 
+@intrinsic
+def _as_int(typingctx, x):
+    """The int64 whose bits are the float64 `x`."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.int64))
+    return types.int64(types.float64), codegen
+
+
 #: e^x = 2^-k e^r with k = round(-x/ln 2), |r| <= ln2/2 (Cody and Waite's two-part ln 2:
 #: k LN2_HI is exact), e^r by its Taylor polynomial of degree 13 (truncation < 5e-18) and
 #: 2^-k built from its exponent bits: plain arithmetic, no table and no libm call, so LLVM
 #: vectorises the pair loops (numba's math.exp is a scalar libm call, no SVML here).
+#: k stays a float (floor(-x/ln 2 + 1/2)), and its integer is read from the low mantissa bits
+#: of k + 1.5 2^52: AVX2 has no packed float64 <-> int64 conversion, and the two conversions
+#: an integer k needs ran scalar, half the time of the kernel tables (docs/benchmarks.md).
 #: tests/test_fast_path.py measures its error against numpy's exp (1 ulp).
 INV_LN2 = 1.4426950408889634
 LN2_HI = 6.93147180369123816490e-01  # 0x3fe62e42fee00000: 21 trailing zero bits
 LN2_LO = 1.90821492927058770002e-10
+ROUND = 6755399441055744.0  # 1.5 2^52: the bits of k + ROUND are ROUND_BITS + k for |k| < 2^51
+ROUND_BITS = 0x4338000000000000
 #: exp_neg's range: EXP_MIN <= x <= 0. Arguments are clamped at x_min = max(-(R^2 + 1), EXP_MIN):
 #: beyond the cutoff they are masked anyway, and e^EXP_MIN = 4e-44 stands for the smaller
 #: values only past support R = 9.9
@@ -131,12 +144,12 @@ FAST = {"reassoc", "contract"}  # vector reductions and FMA; no nnan/ninf: NaN s
 @numba.njit(fastmath=FAST, cache=True)
 def exp_neg(x):
     """e^x for EXP_MIN <= x <= 0."""
-    k = np.int64(-x * INV_LN2 + 0.5)
+    k = np.floor(-x * INV_LN2 + 0.5)
     r = (x + k * LN2_HI) + k * LN2_LO
     p = 1.0 + r * (1.0 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (1 / 720 + r * (
         1 / 5040 + r * (1 / 40320 + r * (1 / 362880 + r * (1 / 3628800 + r * (1 / 39916800 + r * (
             1 / 479001600 + r * (1 / 6227020800)))))))))))))
-    return _as_float((1023 - k) << 52) * p
+    return _as_float((1023 + ROUND_BITS - _as_int(k + ROUND)) << 52) * p
 
 
 # -- cells -----------------------------------------------------------------------
