@@ -37,7 +37,8 @@ periodic shift of each span stays valid; a rebuild wraps it into [0, P).
 - `Table` of fluid <- fluid, the half table: each unordered pair once, at its owner a,
   the particle whose spans see b in a virtual column o > 0, or in its own column
   (o = 0) after it (b > a). Target a's K1 + 1 spans span[a, o] = (first, end, bbase,
-  virtual column + K1), o = 0..K1. So e_ab and m_ab are computed once per pair.
+  virtual column + K1), o = 0..K1. So e_ab and m_ab are computed once per pair. Its cnt
+  is per block (below): cnt[c] = the pairs block c's particles own within the cutoff.
 - `Blocks`: the half table's consumers, one per cell column c (prange over columns).
   Block c walks its particles a in order and adds each pair's term to a and, with the
   opposite sign, to b, into buffer parts of its own: part o of block c holds the
@@ -333,49 +334,44 @@ def displacement_bound(x1, x2, x1_ref, x2_ref, mirror):
 
 
 # -- kernel tables ---------------------------------------------------------------
-# A table is filled in two passes: the squared distances of each span (`span_r2`), then the
+# A table is filled in two passes: the squared distances of each span (`target_r2`), then the
 # kernel over the whole contiguous slot range of a target or a block (`weights`): the
 # spans are short (~20 sources), and a vector loop over so few leaves much of the work to
-# its scalar remainder, where the exponential and Morris's division cost most.
+# its scalar remainder, where the exponential and Morris's division cost most. The span
+# loop holds no sum (LLVM unrolls a loop with a sum four vectors deep, 16 slots a pass,
+# which leaves most of a span to the remainder: `weights` counts the sources within the
+# cutoff over the long range) and is written inside the loop over the spans (called as a
+# function of its own per span it took 4x as long: docs/benchmarks.md).
 @numba.njit(fastmath=FAST, cache=True)
-def span_r2(out, xs, ys, shift, xa, ya, cut2):
-    """out = |x_b - x_a|^2 over one span (x1 of the sources shifted by `shift`); returns how
-    many are below cut2."""
-    n = 0
-    for j in range(out.shape[0]):
-        d1 = xs[j] + shift - xa
-        d2 = ys[j] - ya
-        r2 = d1 * d1 + d2 * d2
-        out[j] = r2
-        n += r2 < cut2
-    return n
-
-
-@numba.njit(cache=True)
-def target_r2(w, k, spans, sx1, sx2, xa, ya, grid, cut2, v):
-    """`span_r2` of one target's spans (rows of `spans`, their entry v the virtual column + K1) into
-    w from slot k; returns how many are below cut2."""
-    n = 0
+def target_r2(w, k, spans, sx1, sx2, xa, ya, grid, v):
+    """w = |x_b - x_a|^2 from slot k over one target's spans (rows of `spans`, their entry v the
+    virtual column + K1; x1 of the sources shifted by the column's periodic shift)."""
     for o in range(spans.shape[0]):
         first, end = spans[o, 0], spans[o, 1]
-        n += span_r2(w[k:k + end - first], sx1[first:end], sx2[first:end], grid.vshift[spans[o, v]], xa, ya, cut2)
+        out, xs, ys = w[k:k + end - first], sx1[first:end], sx2[first:end]
+        shift = grid.vshift[spans[o, v]]
+        for j in range(end - first):
+            d1 = xs[j] + shift - xa
+            d2 = ys[j] - ya
+            out[j] = d1 * d1 + d2 * d2
         k += end - first
-    return n
 
 
 @numba.njit(fastmath=FAST, error_model="numpy", cache=True)  # no ZeroDivision branch: vectorises
 def weights(w, wv, kc, reg_h2, separate):
     """w, holding r^2, becomes e = exp(-r^2/h^2) (0 beyond the cutoff; the argument clamped at
     x_min, branch-free); with reg_h2 > 0, wv = e m_ab, Morris's m_ab = r^2/(r^2 + c h^2), into wv
-    if `separate`, else into w itself. Returns the sum of e."""
+    if `separate`, else into w itself. Returns the sum of e and how many r^2 are below the cutoff."""
     inv_h2, x_min, cut2 = kc.inv_h2, kc.x_min, kc.cut2
     g = 0.0
+    n = 0
     if reg_h2 <= 0.0:
         for k in range(w.shape[0]):
             r2 = w[k]
             e = exp_neg(max(-r2 * inv_h2, x_min))
             w[k] = e if r2 < cut2 else 0.0
             g += w[k]
+            n += r2 < cut2
     elif separate:
         for k in range(w.shape[0]):
             r2 = w[k]
@@ -384,6 +380,7 @@ def weights(w, wv, kc, reg_h2, separate):
             w[k] = e
             wv[k] = e * (r2 / (r2 + reg_h2))
             g += e
+            n += r2 < cut2
     else:
         for k in range(w.shape[0]):
             r2 = w[k]
@@ -391,7 +388,8 @@ def weights(w, wv, kc, reg_h2, separate):
             e = e if r2 < cut2 else 0.0
             w[k] = e * (r2 / (r2 + reg_h2))
             g += e
-    return g
+            n += r2 < cut2
+    return g, n
 
 
 @numba.njit(parallel=True, cache=True)
@@ -401,8 +399,8 @@ def kernel_table(w, wv, gsum, cnt, offs, span, targets, tx1, tx2, sx1, sx2, grid
     within the cutoff (a source at the target's own position included)."""
     for t in prange(targets.shape[0]):
         i = targets[t]
-        cnt[i] = target_r2(w, offs[i], span[i], sx1, sx2, tx1[i], tx2[i], grid, kc.cut2, 2)
-        gsum[i] = weights(w[offs[i]:offs[i + 1]], wv[offs[i]:offs[i + 1]], kc, reg_h2, separate)
+        target_r2(w, offs[i], span[i], sx1, sx2, tx1[i], tx2[i], grid, 2)
+        gsum[i], cnt[i] = weights(w[offs[i]:offs[i + 1]], wv[offs[i]:offs[i + 1]], kc, reg_h2, separate)
 
 
 @numba.njit(fastmath=FAST, cache=True)
@@ -435,11 +433,11 @@ def block_sums(buf, c, w, u, offs, span, blocks):
 @numba.njit(fastmath=FAST, cache=True)
 def block_table(c, w, wv, cnt, offs, span, x1, x2, grid, blocks, kc, reg_h2, separate):
     """Block c's rows of the half table (module doc): w = e_ab, 0 beyond the cutoff, and e_ab m_ab
-    (`weights`), cnt_a = the pairs a owns within the cutoff."""
+    (`weights`), cnt[c] = the pairs the block's particles own within the cutoff."""
     a0, a1 = blocks.colstart[c], blocks.colstart[c + 1]
     for a in range(a0, a1):
-        cnt[a] = target_r2(w, offs[a], span[a], x1, x2, x1[a], x2[a], grid, kc.cut2, 3)
-    weights(w[offs[a0]:offs[a1]], wv[offs[a0]:offs[a1]], kc, reg_h2, separate)
+        target_r2(w, offs[a], span[a], x1, x2, x1[a], x2[a], grid, 3)
+    cnt[c] = weights(w[offs[a0]:offs[a1]], wv[offs[a0]:offs[a1]], kc, reg_h2, separate)[1]
 
 
 @numba.njit(parallel=True, cache=True)

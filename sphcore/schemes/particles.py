@@ -176,11 +176,13 @@ def build(p, kernel, ext, scene, cell_split: tuple = CELL_SPLIT, skin: float = S
     return Lattice(fluid, walls, wstart, ghosts, layout, grid, kc, ext.as_numba(), dx, skin * h, relaxation)
 
 
-def _table(targets: int, width: int, separate: bool) -> Table:
-    """An empty table for `targets` targets of `width` spans; its slots grow in `Neighbours.rebuild`."""
+def _table(targets: int, width: int, separate: bool, counts: int | None = None) -> Table:
+    """An empty table for `targets` targets of `width` spans and `counts` pair counts (one per
+    target by default; the half table's are per block); its slots grow in `Neighbours.rebuild`."""
     w = np.empty(0)
     return Table(np.zeros(targets + 1, np.int64), np.zeros((targets, *width), np.int64), w,
-                 np.empty(0) if separate else w, np.zeros(targets), np.zeros(targets, np.int64))
+                 np.empty(0) if separate else w, np.zeros(targets),
+                 np.zeros(targets if counts is None else counts, np.int64))
 
 
 def _with_candidates(table: Table) -> np.ndarray:
@@ -215,7 +217,7 @@ class Neighbours:
         self.fstart = np.zeros(cells, np.int64)
         self.wstart = lat.wstart.copy()
         self.val = np.zeros(n_walls)
-        self.ff = _table(n, (K1 + 1, 4), self.separate)
+        self.ff = _table(n, (K1 + 1, 4), self.separate, counts=lat.grid.nc1)
         self.fw = _table(n, (2 * K1 + 1, 3), self.separate)
         self.ws = _table(n_walls if self.shepard else 0, (2 * K1 + 1, 3), False)
         self.blocks = None
