@@ -342,26 +342,28 @@ def test_a_truncated_cache_file_costs_a_recompile_and_one_warning(tmp_path):
     assert tiny_run(tmp_path / "c.nc", env) == []  # the cache is whole again
 
 
-@pytest.mark.slow  # a cold numba compile in a subprocess
+@pytest.mark.slow  # three subprocesses that import sphcore
 def test_a_second_copy_of_the_same_sources_loads_the_first_ones_cache(tmp_path):
     """Another clone of the same commit compiles nothing: the cache is found by the source state
-    and the file's place in the package, not by the clone's path; an edited copy compiles anew."""
+    and the file's place in the package, not by the clone's path; an edited copy compiles anew.
+    (One small jitted function stands for all: each is found the same way.)"""
     env = clean_env(XDG_CACHE_HOME=tmp_path / "cache")
     for name in ("one", "two", "edited"):
         shutil.copytree(ROOT / "sphcore", tmp_path / name / "sphcore", ignore=shutil.ignore_patterns("__pycache__"))
     with open(tmp_path / "edited" / "sphcore" / "version.py", "a") as f:
         f.write("# another source state\n")
 
-    def entries():
+    def wrap_in(copy):
+        code = "from sphcore.schemes import particle_loops as lk; assert lk.wrap(2.5, 1.0) == 0.5"
+        proc = subprocess.run([sys.executable, "-c", code], env={**env, "PYTHONPATH": str(tmp_path / copy)},
+                              cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0 and not proc.stderr, proc.stderr
         return {p: p.stat().st_mtime_ns for p in (tmp_path / "cache").rglob("*.nb[ic]")}
 
-    assert tiny_run(tmp_path / "a.nc", {**env, "PYTHONPATH": str(tmp_path / "one")}, cwd=tmp_path) == []
-    first = entries()
+    first = wrap_in("one")
     assert first
-    assert tiny_run(tmp_path / "b.nc", {**env, "PYTHONPATH": str(tmp_path / "two")}, cwd=tmp_path) == []
-    assert entries() == first  # loaded: not one entry compiled or written again
-    assert tiny_run(tmp_path / "c.nc", {**env, "PYTHONPATH": str(tmp_path / "edited")}, cwd=tmp_path) == []
-    assert len(entries()) == 2 * len(first)  # a folder of its own for the edited sources
+    assert wrap_in("two") == first  # loaded: not one entry compiled or written again
+    assert len(wrap_in("edited")) == 2 * len(first)  # a folder of its own for the edited sources
 
 
 @pytest.mark.slow  # a cold numba compile in a subprocess
