@@ -127,8 +127,8 @@ def _as_int(typingctx, x):
 #: 2^-k built from its exponent bits: plain arithmetic, no table and no libm call, so LLVM
 #: vectorises the pair loops (numba's math.exp is a scalar libm call, no SVML here).
 #: k stays a float (floor(-x/ln 2 + 1/2)), and its integer is read from the low mantissa bits
-#: of k + 1.5 2^52: AVX2 has no packed float64 <-> int64 conversion, and the two conversions
-#: an integer k needs ran scalar, half the time of the kernel tables (docs/benchmarks.md).
+#: of k + 1.5 2^52: AVX2 has no packed float64 <-> int64 conversion, so the two conversions an
+#: integer k needs ran one element at a time (docs/benchmarks.md, the particle step's levers).
 #: tests/test_fast_path.py measures its error against numpy's exp (1 ulp).
 INV_LN2 = 1.4426950408889634
 LN2_HI = 6.93147180369123816490e-01  # 0x3fe62e42fee00000: 21 trailing zero bits
@@ -341,7 +341,7 @@ def displacement_bound(x1, x2, x1_ref, x2_ref, mirror):
 # loop holds no sum (LLVM unrolls a loop with a sum four vectors deep, 16 slots a pass,
 # which leaves most of a span to the remainder: `weights` counts the sources within the
 # cutoff over the long range) and is written inside the loop over the spans (called as a
-# function of its own per span it took 4x as long: docs/benchmarks.md).
+# function of its own per span it took 4 times as long: docs/benchmarks.md).
 @numba.njit(fastmath=FAST, cache=True)
 def target_r2(w, k, spans, sx1, sx2, xa, ya, grid, v):
     """w = |x_b - x_a|^2 from slot k over one target's spans (rows of `spans`, their entry v the
