@@ -27,7 +27,7 @@ import shutil
 import sys
 import tempfile
 
-_state = {"folder": None, "warned": set()}
+_state = {"folder": None, "keyed": False, "warned": set()}
 
 
 def warn(kind: str, message: str) -> None:
@@ -81,6 +81,7 @@ def isolate(source_hash: str) -> str | None:
         if "numba" in sys.modules:  # imported before us: its config has been read already
             sys.modules["numba"].config.CACHE_DIR = str(folder)
     _state["folder"] = folder
+    _state["keyed"] = folder is not None and folder != pathlib.Path(user or "")  # named by source_hash
     _install_hooks()
     return None if folder is None else str(folder)
 
@@ -90,11 +91,13 @@ def _ours(py_func) -> bool:
 
 
 def _locator():
-    """numba's locator of sphcore's functions: the cache folder of the source state, then the
+    """numba's locator of sphcore's functions in a cache folder named by the source hash: the
     file's folder in the package (``sphcore/schemes``), and not, as numba's own locators, a hash of
     the file's absolute path. The folder's name already holds the hash of every source, and numba
     keys each entry on the hash of the file's content and of the function's bytecode, so a second
-    copy of the same sources (another clone, a worktree) loads the first one's compiled code."""
+    copy of the same sources (another clone, a worktree) loads the first one's compiled code. In a
+    NUMBA_CACHE_DIR of the user's, which holds every source state, numba's own locator keeps each
+    copy's files apart (the stale cross-module case of the module doc)."""
     from numba.core import caching, config
 
     package = pathlib.Path(__file__).resolve().parent.parent
@@ -107,7 +110,7 @@ def _locator():
 
         @classmethod
         def from_function(cls, py_func, py_file):
-            if not (_ours(py_func) and pathlib.Path(py_file).resolve().is_relative_to(package)):
+            if not (_state["keyed"] and _ours(py_func) and pathlib.Path(py_file).resolve().is_relative_to(package)):
                 return None  # numba's own locators
             return super().from_function(py_func, py_file)
 

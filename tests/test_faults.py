@@ -364,6 +364,10 @@ def test_a_second_copy_of_the_same_sources_loads_the_first_ones_cache(tmp_path):
     assert first
     assert wrap_in("two") == first  # loaded: not one entry compiled or written again
     assert len(wrap_in("edited")) == 2 * len(first)  # a folder of its own for the edited sources
+    # a NUMBA_CACHE_DIR of the user's holds every source state: there each copy keeps its own files
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache" / "user")
+    first = wrap_in("one")
+    assert len(wrap_in("two")) == len(first) + 2  # the index and the data file of "two"'s own
 
 
 @pytest.mark.slow  # a cold numba compile in a subprocess
