@@ -73,6 +73,16 @@ def steps(model, dt: float, n: int) -> float:
     return time.perf_counter() - t0
 
 
+#: evaluations per step of sphcore's `leapfrog` (docs/design.md#integrators)
+EVALUATIONS_PER_STEP = 2
+
+
+def pairs_per_evaluation(r) -> float:
+    """The ordered pairs of one evaluation of a `leapfrog` run r (`RunResult.pairs` counts them over
+    every evaluation: the first one and two a step)."""
+    return r.pairs / (EVALUATIONS_PER_STEP * r.steps + 1)
+
+
 def in_lattice_order(model) -> np.ndarray:
     u = np.empty(model.lat.n_particles)
     u[model.fluid.ids] = model.fluid.u
@@ -141,7 +151,7 @@ def measure(h: float, n_steps: int, repeats: int) -> tuple[list[dict], list[str]
             dt = sphcore.run(p.replace(t_max=1e-9)).dt
             runs = [sphcore.run(p.replace(t_max=n_steps * dt * (1 - 1e-9))) for _ in range(repeats)]
             ms = statistics.median(1e3 * r.wall_time_s / r.steps for r in runs)
-            per_step = 2 * runs[0].pairs / (2 * runs[0].steps + 1)  # the run's evaluations: the first and two a step
+            per_step = EVALUATIONS_PER_STEP * pairs_per_evaluation(runs[0])
             notes.append(f"`sphcore.run` ({model}, U0M, {runs[0].steps} steps, {t} thread(s), measure and observe "
                          f"included): {ms:.2f} ms per step (median of {repeats}), {per_step / (ms * 1e-3) / t:.3g} "
                          "full-step ordered pairs/s/thread.")

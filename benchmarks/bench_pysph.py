@@ -91,6 +91,7 @@ import numba
 import numpy as np
 
 from benchmarks import write_report
+from benchmarks.bench_particles import EVALUATIONS_PER_STEP, pairs_per_evaluation
 from benchmarks.bench_particles import steps as leapfrog_steps
 import sphcore
 from sphcore import RunParams, driver, io
@@ -142,19 +143,15 @@ def u_max_of(scene: str, regulariser: float) -> float:
     return abs(p.gradp) / (8 * p.mu)
 
 
-#: evaluations per step of sphcore's `leapfrog` (docs/design.md#integrators)
-SPHCORE_EVALUATIONS = 2
-
-
 def run_sphcore(p: RunParams, steps: int, dt: float) -> dict:
     """`sphcore.run` of p for exactly `steps` steps: ms per step, the result, the load before and after,
-    and the ordered pairs per evaluation (its count over the run's evaluations: the first and two a step)."""
+    and the ordered pairs per evaluation (`bench_particles.pairs_per_evaluation`)."""
     before = loadavg()
     r = sphcore.run(p.replace(t_max=steps * dt * (1 - 1e-9)))
     if r.steps != steps:
         raise AssertionError(f"sphcore took {r.steps} steps, not {steps}")
     return {"ms": 1e3 * r.wall_time_s / r.steps, "load": (before, loadavg()), "result": r,
-            "evals": SPHCORE_EVALUATIONS, "pairs_per_eval": r.pairs / (SPHCORE_EVALUATIONS * r.steps + 1)}
+            "evals": EVALUATIONS_PER_STEP, "pairs_per_eval": pairs_per_evaluation(r)}
 
 
 def run_pysph(scene: str, threads: int, steps: int, dt: float, regulariser: float, nnps: str,
