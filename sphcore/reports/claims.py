@@ -113,17 +113,16 @@ TARGET = 0.03
 def slips(runs, labels: dict) -> pd.DataFrame:
     """One row per run: its label, extension, h, state, seed, L1, the swept attributes and
     slip_<e> for every estimator e (NaN where the run has none)."""
-    rows = []
-    for i in range(runs.sizes["run"]):
-        one = runs.isel(run=i)
-        row = {"label": labels[str(one["path"].item())], "extension": str(one["extension"].item()),
-               "h": float(one["h"].item()), "state": str(one["state"].item()), "seed": int(one["seed"].item()),
-               "jitter": float(one["jitter"].item()), "L1": float(one["L1"].item())}
-        row.update({name: float(one[name].item()) for name in SWEEPS})
-        row.update({e: float(one[f"slip_{e}"].item()) for e in ESTIMATORS})
-        row["drift"] = float(one["slip_drift"].item()) if "slip_drift" in one else math.nan
-        rows.append(row)
-    return pd.DataFrame(rows)
+    def column(name, kind):
+        return [kind(v) for v in np.asarray(runs[name].values)]
+
+    table = {"label": [labels[p] for p in column("path", str)], "extension": column("extension", str),
+             "h": column("h", float), "state": column("state", str), "seed": column("seed", int),
+             "jitter": column("jitter", float), "L1": column("L1", float)}
+    table.update({name: column(name, float) for name in SWEEPS})
+    table.update({e: column(f"slip_{e}", float) for e in ESTIMATORS})
+    table["drift"] = column("slip_drift", float) if "slip_drift" in runs else [math.nan] * runs.sizes["run"]
+    return pd.DataFrame(table)
 
 
 def _interval(values: np.ndarray) -> tuple[float, float, float]:
