@@ -278,7 +278,9 @@ def test_enospc_from_the_writer_is_one_line(where, tmp_path, monkeypatch, capsys
 
 # -- numba's cache --------------------------------------------------------------------------
 
-TINY = ["-m", "sphcore", *GOOD_RUN]
+#: a run that compiles into numba's cache: the steady solve, whose loops compile in about 5 s of one core
+#: where the explicit integrator's take about 9 (each cache test below compiles cold once or twice)
+TINY = ["-m", "sphcore", *GOOD_RUN, "--integrator", "steady"]
 
 
 def clean_env(**changes) -> dict:

@@ -125,14 +125,20 @@ def slips(runs, labels: dict) -> pd.DataFrame:
     return pd.DataFrame(table)
 
 
+def t_quantile(dof: int) -> float:
+    """The 0.975 quantile of Student's t with `dof` degrees of freedom (scipy.special's stdtrit, what
+    scipy.stats.t.ppf evaluates, without the second of import time of scipy.stats)."""
+    from scipy import special
+
+    return float(special.stdtrit(dof, 0.975))
+
+
 def _interval(values: np.ndarray) -> tuple[float, float, float]:
     """(mean, low, high): the mean and its 95 % interval (Student's t; the mean alone for one value)."""
-    from scipy import stats
-
     mean = float(np.mean(values))
     if values.size < 2:
         return mean, mean, mean
-    half = float(stats.t.ppf(0.975, values.size - 1) * np.std(values, ddof=1) / math.sqrt(values.size))
+    half = float(t_quantile(values.size - 1) * np.std(values, ddof=1) / math.sqrt(values.size))
     return mean, mean - half, mean + half
 
 
@@ -261,7 +267,7 @@ def disorder_changes(ratios: pd.DataFrame) -> pd.DataFrame:
     (the variance goes as 1/(seeds x L1)); for the headline ruler the window's drift (the mean over
     seeds of the second half's slip minus the first's, over the reference) and whether the window
     is stationary, the drift within the interval's half-width (1, else 0; -1 where not measured)."""
-    from scipy import stats
+    from scipy import special
 
     rows = []
     labels = ratios.drop_duplicates("candidate").set_index("candidate")["label"]
@@ -277,9 +283,9 @@ def disorder_changes(ratios: pd.DataFrame) -> pd.DataFrame:
             lattice = float(c.ratio.iloc[0])
             half = 0.5 * (r.ratio_high - r.ratio_low)
             if r.seeds > 1 and half > 0:
-                t_crit = float(stats.t.ppf(0.975, r.seeds - 1))
+                t_crit = t_quantile(r.seeds - 1)
                 t = abs(r.ratio - lattice) / (half / t_crit)
-                p = float(2.0 * stats.t.sf(t, r.seeds - 1))
+                p = float(2.0 * special.stdtr(r.seeds - 1, -t))  # 2 P(T > t), T Student's with seeds - 1 dof
                 need = math.ceil(r.seeds * r.L1 * (half / abs(r.ratio) / TARGET) ** 2)
             else:
                 p, need = math.nan, math.nan
