@@ -278,8 +278,8 @@ def test_enospc_from_the_writer_is_one_line(where, tmp_path, monkeypatch, capsys
 
 # -- numba's cache --------------------------------------------------------------------------
 
-#: a run that compiles into numba's cache: the steady solve, whose loops compile in about 5 s of one core
-#: where the explicit integrator's take about 9 (each cache test below compiles cold once or twice)
+#: a run that compiles into numba's cache: the steady solve, whose cold run took 6.1-7.3 s on the 2-core
+#: machine where the explicit integrator's took 7.8-11.4 (each cache test below compiles cold once or twice)
 TINY = ["-m", "sphcore", *GOOD_RUN, "--integrator", "steady"]
 
 
