@@ -16,7 +16,6 @@ checks that both give the same slip and profile.
 """
 from __future__ import annotations
 
-import collections
 import math
 
 import numba
@@ -28,7 +27,11 @@ from sphcore.schemes import particles as lg
 from sphcore.schemes import wcsph
 from sphcore.schemes import wcsph_loops as wk
 
-Table = collections.namedtuple("Table", "offs span w gsum cnt")
+#: 8f25100's tables are sphcore's own Table type (its wv left empty: that step had none), so that
+#: sphcore's cached loops this step calls (wall_values, wall_states) see only sphcore's types: a
+#: namedtuple class of this module in their signatures would put `benchmarks` into sphcore's
+#: cache index, which a process without `benchmarks` on its path then finds damaged
+Table = lk.Table
 
 # -- 8f25100's exp: 2^(-n/8) from a table times a degree-8 Taylor polynomial ----------
 EXP_INV = 11.541560327111707  # 8/ln 2
@@ -206,8 +209,9 @@ class Neighbours:
         self.val = np.zeros(n_walls)
         n_ws = n_walls if self.shepard else 0
         width = 2 * lat.grid.K1 + 1
-        self.ff, self.fw, self.ws = (Table(np.zeros(m + 1, np.int64), np.zeros((m, width, 3), np.int64), np.empty(0),
-                                           np.zeros(m), np.zeros(m, np.int64)) for m in (n, n, n_ws))
+        self.ff, self.fw, self.ws = (Table(offs=np.zeros(m + 1, np.int64), span=np.zeros((m, width, 3), np.int64),
+                                           w=np.empty(0), wv=np.empty(0), gsum=np.zeros(m), cnt=np.zeros(m, np.int64))
+                                     for m in (n, n, n_ws))
         self.pairs = 0
 
     def refresh(self, fluid, walls, more=None):

@@ -14,6 +14,7 @@ from sphcore import RunParams, extensions, integrators, kernels, scenes, slip
 from sphcore.schemes import particle_loops as lk
 from sphcore.schemes import particles as lg
 from sphcore.schemes import wcsph
+from sphcore.schemes import wcsph_loops as wk
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the benchmarks package, beside sphcore
 from benchmarks import previous_step  # noqa: E402
@@ -113,6 +114,21 @@ def test_the_previous_step_is_matched_with_other_options(model, ext, kw):
     assert np.max(np.abs(fast.layers()[0] - old.layers()[0])) <= 1e-12 * u_scale
     assert np.max(np.abs(by_id(fast, fast.fluid.u) - by_id(old, old.fluid.u))) <= 1e-12 * u_scale
     assert fast.pairs == old.pairs
+
+
+@pytest.mark.parametrize("model", ["particles", "wcsph"])
+def test_the_previous_step_hands_sphcore_s_loops_only_sphcore_s_types(model):
+    """The reference step calls sphcore's cached loops (wall_values, wall_states) with its tables: a
+    namedtuple class of the benchmarks package in their signatures goes into sphcore's numba cache
+    index, which a process without `benchmarks` on its path then finds damaged (a warning and a
+    recompile of those loops in every such process)."""
+    _, old, dt, _ = models(model, "U0M", h=1 / 10, L1=0.5)
+    leapfrog(old, dt, 2)
+    called = lk.wall_values if model == "particles" else wk.wall_states
+    assert called.signatures
+    foreign = {cls.__module__ for sig in called.signatures for t in sig
+               if (cls := getattr(t, "instance_class", None)) is not None and not cls.__module__.startswith("sphcore.")}
+    assert not foreign, foreign
 
 
 @pytest.mark.parametrize("ext", ["U0M", "ASM"])
