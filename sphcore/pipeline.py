@@ -526,6 +526,7 @@ class Plan:
         self._figures()
         self._tables()
         self._reports()
+        self._column_runs_beside_particle_runs_first()
 
     # runs -----------------------------------------------------------------------
     def enabled(self, scheme: str) -> bool:
@@ -545,7 +546,7 @@ class Plan:
             self.origin[path] = (study, case)
             kind = schemes.get(p.scheme).model(p.model).kind
             # first the particle-kind jobs (rows, particles, wcsph: the long ones), then the grids'
-            # (most products read them), then the cases'
+            # (most products read them), then the cases' (but see `_column_runs_beside_particle_runs_first`)
             priority = 2 if kind == "particles" else 1 if study == "grid" else 0
             self.placement[path] = Placement(job, threads, heavy, kind, priority, cost.seconds, cost.memory)
         return path
@@ -609,6 +610,16 @@ class Plan:
                 self._add(p, cost, path, job, f"{key}.{pattern}", group, name, 2 if heavy else 1, heavy)
                 out.append((path, {"name": name, **{k: spec[k] for k in CASE_KEYS if k in spec}}))
         return out
+
+    def _column_runs_beside_particle_runs_first(self):
+        """The column runs of a study that also holds particle-kind runs start with the grid's
+        (priority 1): its reports wait for the long particle jobs anyway, and a column job of
+        seconds started after every other job held them back (the sec. VII claims report, the
+        pipeline's longest product, started 80 s after its last particle job had ended)."""
+        beside = {self.origin[path][0] for path, where in self.placement.items() if where.kind == "particles"}
+        for path, where in self.placement.items():
+            if where.priority == 0 and self.origin[path][0] in beside:
+                self.placement[path] = dataclasses.replace(where, priority=1)
 
     def jobs(self, pending: dict | None = None) -> dict[str, Job]:
         """The jobs that make the runs of `pending` ({run: why it must be made}, :func:`check_runs`;

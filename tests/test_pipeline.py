@@ -121,6 +121,23 @@ def test_a_run_goes_to_the_same_job_whatever_is_made_with_it(plan):
     assert [j.remake for j in damaged.values()] == [True]
 
 
+def test_jobs_start_in_the_order_their_products_need_them():
+    """Priorities of the paper's config: the particle-kind jobs first (2), then the grid's and the
+    column jobs of a study that also holds particle runs (1: its reports wait for the long jobs
+    anyway, so its short column job must not start last), then the other cases' (0)."""
+    plan = pipeline.load(FULL)
+    jobs = plan.jobs()
+    beside = {plan.origin[p][0] for p, w in plan.placement.items() if w.kind == "particles"}
+    assert {"lagrangian_claims", "tak_question", "stability", "startup"} <= beside
+    for job in jobs.values():
+        study = {plan.origin[p][0] for p in job.runs}
+        assert len(study) == 1, job.name
+        level = 2 if job.kind == "particles" else 1 if study & ({"grid"} | beside) else 0
+        assert job.priority == level, (job.name, job.priority, level)
+    assert jobs["lagrangian_claims_eulerian_column"].priority == 1
+    assert jobs["convergence_map_eulerian_column"].priority == 0  # a study of column runs alone
+
+
 def test_a_job_asks_a_cluster_for_what_its_runs_are_estimated_to_cost(plan):
     from sphcore.params import estimate
 
