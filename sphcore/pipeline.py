@@ -406,7 +406,7 @@ class Placement:
     threads: int = 1
     heavy: bool = False  # a particle run of its own: more memory and time, no Slurm group
     kind: str = "column"  # the model kind (schemes.KINDS): which numba warm-up it waits for
-    priority: int = 0  # Snakemake starts the ready jobs of higher priority first: the long ones
+    priority: int = 0  # Snakemake starts the ready jobs of higher priority first (set by `Plan._prioritise`)
     seconds: float = 0.0  # params.estimate: at most this long (a run that converges stops sooner)
     memory: float = 0.0  # bytes, params.estimate
 
@@ -526,7 +526,7 @@ class Plan:
         self._figures()
         self._tables()
         self._reports()
-        self._column_runs_beside_particle_runs_first()
+        self._prioritise()
 
     # runs -----------------------------------------------------------------------
     def enabled(self, scheme: str) -> bool:
@@ -545,10 +545,7 @@ class Plan:
             self.runs[path] = p
             self.origin[path] = (study, case)
             kind = schemes.get(p.scheme).model(p.model).kind
-            # first the particle-kind jobs (rows, particles, wcsph: the long ones), then the grids'
-            # (most products read them), then the cases' (but see `_column_runs_beside_particle_runs_first`)
-            priority = 2 if kind == "particles" else 1 if study == "grid" else 0
-            self.placement[path] = Placement(job, threads, heavy, kind, priority, cost.seconds, cost.memory)
+            self.placement[path] = Placement(job, threads, heavy, kind, seconds=cost.seconds, memory=cost.memory)
         return path
 
     def grid_path(self, p: RunParams) -> str:
@@ -611,15 +608,17 @@ class Plan:
                 out.append((path, {"name": name, **{k: spec[k] for k in CASE_KEYS if k in spec}}))
         return out
 
-    def _column_runs_beside_particle_runs_first(self):
-        """The column runs of a study that also holds particle-kind runs start with the grid's
-        (priority 1): its reports wait for the long particle jobs anyway, and a column job of
-        seconds started after every other job held them back (the sec. VII claims report, the
-        pipeline's longest product, started 80 s after its last particle job had ended)."""
-        beside = {self.origin[path][0] for path, where in self.placement.items() if where.kind == "particles"}
+    def _prioritise(self):
+        """Each run's priority, once every run is placed: 2 for the particle-kind runs (rows,
+        particles, wcsph: the long ones); 1 for the grid's (most products read them) and for the
+        column runs of a study that also holds particle-kind runs (its reports wait for the long
+        jobs anyway, and a column job of seconds started after every other job held them back:
+        the sec. VII claims report, the pipeline's longest product, started 80 s after its last
+        particle job had ended); 0 for the other cases'."""
+        first = {"grid"} | {self.origin[path][0] for path, where in self.placement.items() if where.kind == "particles"}
         for path, where in self.placement.items():
-            if where.priority == 0 and self.origin[path][0] in beside:
-                self.placement[path] = dataclasses.replace(where, priority=1)
+            level = 2 if where.kind == "particles" else 1 if self.origin[path][0] in first else 0
+            self.placement[path] = dataclasses.replace(where, priority=level)
 
     def jobs(self, pending: dict | None = None) -> dict[str, Job]:
         """The jobs that make the runs of `pending` ({run: why it must be made}, :func:`check_runs`;
