@@ -265,7 +265,6 @@ def plot(table: pd.DataFrame):
                   "median over h; disorder: h = 1/10 with its 95 % interval over 10 seeds", fontsize=8)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=8, frameon=False)
     ax.set_title("Sec. VII, one change at a time, read by the paper's ruler", fontsize=10)
-    fig.tight_layout()
     return fig
 
 
