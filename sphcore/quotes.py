@@ -78,6 +78,10 @@ def quote(name: str, timing: bool = False):
 
 # -- reading the results ----------------------------------------------------------------
 
+#: the Plans this process made, by `sphcore.pipeline.plan_key` (`Results.plan`)
+_PLANS: dict = {}
+
+
 class Results:
     """The committed results a quote reads, those of config.yaml's experiment:
     ``r("tables/slip_fits")`` is results/paper/tables/slip_fits.csv as a DataFrame (read once)."""
@@ -135,8 +139,8 @@ class Results:
         if not path.is_file():
             raise QuoteError(f"{path} {'is not a file' if path.exists() else 'does not exist'}: --root must be a "
                              "checkout of the project")
-        try:
-            config = yaml.safe_load(read(path))
+        try:  # libyaml's safe loader where PyYAML has it: yaml.safe_load's types, several times faster
+            config = yaml.load(read(path), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
         except yaml.YAMLError as exc:
             where = getattr(exc, "problem_mark", None)
             raise QuoteError(f"{path}: not YAML ({getattr(exc, 'problem', None) or type(exc).__name__}"
@@ -147,10 +151,15 @@ class Results:
 
     @functools.cached_property
     def plan(self):
-        """config.yaml's `sphcore.pipeline.Plan` (made once)."""
+        """config.yaml's `sphcore.pipeline.Plan`, made once per process for the same config and
+        sources (`pipeline.plan_key`): every Results of a `stale` and a `write` shares it, read only."""
         from . import pipeline
 
-        return pipeline.load(self.config())
+        config = self.config()
+        key = pipeline.plan_key(config, pipeline.ROOT)
+        if key not in _PLANS:
+            _PLANS[key] = pipeline.load(config)
+        return _PLANS[key]
 
     def row(self, name: str, **where) -> pd.Series:
         """The one row of NAME.csv that matches `where` (an error unless exactly one does)."""
