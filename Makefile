@@ -16,6 +16,10 @@ PYTHON ?= $(shell for p in python3.11 python3.12 python3.13 python3; do $$p -c '
 VENV ?= .venv
 PY_VERSION := $(shell $(PYTHON) -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null)
 STAMP := $(VENV)/.installed-$(PY_VERSION)
+# the installer of the venv (not a dependency of sphcore: requirements.lock pins those): uv installs
+# the lock's wheels in parallel and byte-compiles them (so that no process compiles a module, even
+# where PYTHONDONTWRITEBYTECODE is set), 25 s against pip's 70 s from empty caches (docs/reliability.md)
+UV_VERSION := 0.13.8
 NUMBA_CACHE := $${XDG_CACHE_HOME:-$$HOME/.cache}/sphcore/numba
 
 .PHONY: venv all quotes test test-fast test-slurm clean clean-venv
@@ -29,8 +33,9 @@ $(STAMP): requirements.lock pyproject.toml
 	if [ -x $(VENV)/bin/python ] && [ "$$($(VENV)/bin/python -c 'import sys; print("%d.%d" % sys.version_info[:2])')" != "$(PY_VERSION)" ]; then \
 		echo "$(VENV) was built from another Python: rebuilding it from $(PYTHON) ($(PY_VERSION))"; rm -rf $(VENV); fi
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/pip install -r requirements.lock
-	$(VENV)/bin/pip install -e . --no-deps
+	$(VENV)/bin/pip install --quiet uv==$(UV_VERSION)
+	$(VENV)/bin/uv pip install --python $(VENV)/bin/python --compile-bytecode -r requirements.lock
+	$(VENV)/bin/uv pip install --python $(VENV)/bin/python --compile-bytecode -e . --no-deps
 	rm -f $(VENV)/.installed-*
 	touch $@
 
