@@ -18,7 +18,8 @@ PY_VERSION := $(shell $(PYTHON) -c 'import sys; print("%d.%d" % sys.version_info
 STAMP := $(VENV)/.installed-$(PY_VERSION)
 # the installer of the venv (not a dependency of sphcore: requirements.lock pins those): uv installs
 # the lock's wheels in parallel and byte-compiles them (so that no process compiles a module, even
-# where PYTHONDONTWRITEBYTECODE is set), 25 s against pip's 70 s from empty caches (docs/reliability.md)
+# where PYTHONDONTWRITEBYTECODE is set), 25 s against pip's 70 s from empty caches (docs/reliability.md);
+# where uv cannot (it does not read pip's config, e.g. an index of its own), pip installs the lock
 UV_VERSION := 0.13.8
 NUMBA_CACHE := $${XDG_CACHE_HOME:-$$HOME/.cache}/sphcore/numba
 
@@ -33,9 +34,11 @@ $(STAMP): requirements.lock pyproject.toml
 	if [ -x $(VENV)/bin/python ] && [ "$$($(VENV)/bin/python -c 'import sys; print("%d.%d" % sys.version_info[:2])')" != "$(PY_VERSION)" ]; then \
 		echo "$(VENV) was built from another Python: rebuilding it from $(PYTHON) ($(PY_VERSION))"; rm -rf $(VENV); fi
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/pip install --quiet uv==$(UV_VERSION)
-	$(VENV)/bin/uv pip install --python $(VENV)/bin/python --compile-bytecode -r requirements.lock
-	$(VENV)/bin/uv pip install --python $(VENV)/bin/python --compile-bytecode -e . --no-deps
+	if $(VENV)/bin/pip install --quiet uv==$(UV_VERSION) && \
+	   $(VENV)/bin/uv pip install --python $(VENV)/bin/python --compile-bytecode -r requirements.lock && \
+	   $(VENV)/bin/uv pip install --python $(VENV)/bin/python --compile-bytecode -e . --no-deps; then :; else \
+		echo "make: uv could not install the lock (uv does not read pip's config: an index only it names?); pip installs it"; \
+		$(VENV)/bin/pip install -r requirements.lock && $(VENV)/bin/pip install -e . --no-deps; fi
 	rm -f $(VENV)/.installed-*
 	touch $@
 
