@@ -31,6 +31,22 @@ def _copy(tmp_path):
     return tmp_path
 
 
+@pytest.mark.slow
+def test_one_plan_serves_every_look_of_a_process_at_the_same_config(tmp_path):
+    """Each stale/write makes a Results; all those of one config share one Plan (made once, keyed by
+    pipeline.plan_key); the same config written in another key order is another key, another Plan."""
+    import yaml
+
+    root = _copy(tmp_path)
+    first = quotes.Results(root).plan
+    assert quotes.Results(root).plan is first and quotes.Results(root).plan.runs == first.runs
+    config = root / "config.yaml"
+    mapping = yaml.safe_load(config.read_text())
+    config.write_text(yaml.safe_dump(dict(reversed(list(mapping.items()))), sort_keys=False))
+    again = quotes.Results(root).plan
+    assert again is not first and again.runs == first.runs
+
+
 def _first_quote_with_a_digit(text):
     for m in quotes.MARKERS[".md"].finditer(text):
         if re.search(r"\d", m.group("body")):
