@@ -21,6 +21,7 @@ STAMP := $(VENV)/.installed-$(PY_VERSION)
 # where PYTHONDONTWRITEBYTECODE is set), 25 s against pip's 70 s from empty caches (docs/reliability.md);
 # where uv cannot (it does not read pip's config, e.g. an index of its own), pip installs the lock
 UV_VERSION := 0.13.8
+UV_INSTALL = $(VENV)/bin/uv pip install --python $(VENV)/bin/python --compile-bytecode
 NUMBA_CACHE := $${XDG_CACHE_HOME:-$$HOME/.cache}/sphcore/numba
 
 .PHONY: venv all quotes test test-fast test-slurm clean clean-venv
@@ -35,8 +36,7 @@ $(STAMP): requirements.lock pyproject.toml
 		echo "$(VENV) was built from another Python: rebuilding it from $(PYTHON) ($(PY_VERSION))"; rm -rf $(VENV); fi
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	if $(VENV)/bin/pip install --quiet uv==$(UV_VERSION) && \
-	   $(VENV)/bin/uv pip install --python $(VENV)/bin/python --compile-bytecode -r requirements.lock && \
-	   $(VENV)/bin/uv pip install --python $(VENV)/bin/python --compile-bytecode -e . --no-deps; then :; else \
+	   $(UV_INSTALL) -r requirements.lock && $(UV_INSTALL) -e . --no-deps; then :; else \
 		echo "make: uv could not install the lock (uv does not read pip's config: an index only it names?); pip installs it"; \
 		$(VENV)/bin/pip install -r requirements.lock && $(VENV)/bin/pip install -e . --no-deps; fi
 	rm -f $(VENV)/.installed-*
