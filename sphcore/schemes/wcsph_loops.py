@@ -108,14 +108,40 @@ def wall_states(pw, rhow, valu, valv, walls, fx1, u, v, rho, p, ws, grid, wc):
 PU, PV, SU, SV, CONT = range(5)
 
 
+@numba.njit(fastmath=FAST, cache=True)
+def take(row, t):
+    """row -= t[:row.size]: the sources' side of a span's pair terms (`block_rates`)."""
+    for j in range(row.shape[0]):
+        row[j] -= t[j]
+
+
+@numba.njit(fastmath=FAST, cache=True)
+def add(row, t):
+    """row += t[:row.size] (`block_rates`)."""
+    for j in range(row.shape[0]):
+        row[j] += t[j]
+
+
 @numba.njit(fastmath=FAST, error_model="numpy", cache=True)
 def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, c2, rho0, p_bg):
     """Block c's parts of the fluid pairs' sums from the half table ff (w = e, wv = e m_ab), in the
     rows of buf (PU .. CONT; `particle_loops` module doc): sum_b q_ab d, sum_b s_ab (u_b - u_a), the
     same for v, and sum_b e_ab (v_b - v_a) . d, d = x_b - x_a (module doc; `rates` negates the
     last). The pressures p = c2 (rho - rho0) + p_bg are computed here from the densities, 1/rho^2
-    from 1/rho (inv[0]): fewer loads in the loop that bounds the step."""
+    from 1/rho (inv[0]): fewer loads in the loop that bounds the step.
+
+    The span loop writes a span's five pair terms to five arrays of its own (t), and five loops of
+    one stream each then take them from the sources' rows of buf. LLVM vectorises a span loop
+    behind run-time checks that the arrays it writes overlap none that it reads; with the five
+    rows of buf written in it (read, add, write back) those checks were about 50 per span of some
+    20 slots and cost more than the span's arithmetic (docs/benchmarks.md)."""
     buf[:, blocks.part[c, 0]:blocks.end[c]] = 0.0
+    longest = 0
+    for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
+        for o in range(span.shape[1]):
+            longest = max(longest, span[a, o, 1] - span[a, o, 0])
+    t_pu, t_pv, t_su, t_sv, t_c = np.empty(longest), np.empty(longest), np.empty(longest), np.empty(longest), \
+        np.empty(longest)
     for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
         xa, ya, ua, va, ra = x1[a], x2[a], u[a], v[a], rho[a]
         pa = c2 * (ra - rho0) + p_bg
@@ -134,8 +160,6 @@ def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks,
             xs, ys, us, vs, rs, i1 = (x1[first:end], x2[first:end], u[first:end], v[first:end], rho[first:end],
                                       inv[0, first:end])
             es, evs = w[k:k + m], wv[k:k + m]
-            bpu, bpv, bsu, bsv, bc = (buf[PU, bb:bb + m], buf[PV, bb:bb + m], buf[SU, bb:bb + m],
-                                      buf[SV, bb:bb + m], buf[CONT, bb:bb + m])
             for j in range(m):
                 e = es[j]
                 d1 = xs[j] + dx
@@ -157,11 +181,16 @@ def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks,
                 su += tsu
                 sv += tsv
                 cont += tc
-                bpu[j] -= tpu
-                bpv[j] -= tpv
-                bsu[j] -= tsu
-                bsv[j] -= tsv
-                bc[j] += tc
+                t_pu[j] = tpu
+                t_pv[j] = tpv
+                t_su[j] = tsu
+                t_sv[j] = tsv
+                t_c[j] = tc
+            take(buf[PU, bb:bb + m], t_pu)
+            take(buf[PV, bb:bb + m], t_pv)
+            take(buf[SU, bb:bb + m], t_su)
+            take(buf[SV, bb:bb + m], t_sv)
+            add(buf[CONT, bb:bb + m], t_c)
             k += m
         own = blocks.part[c, 0] + a - blocks.colstart[c]
         buf[PU, own] += pu
