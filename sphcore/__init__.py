@@ -1,37 +1,22 @@
 """sphcore: SPH no-slip wall extensions on plane Poiseuille flow (SPHERIC 2011 reproduction).
 
 The package's facade (docs/design.md#layers): it points numba's cache at a folder of this
-source state, fills the registries (every scheme, model and integrator registers itself when
+simulation code, fills the registries (every scheme, model and integrator registers itself when
 imported) and gives the API: run, RunParams, ParameterError, open_runs, and Extension and load_plugin
 (a wall condition of one's own, docs/extensions.md); it registers the plug-ins installed
 packages name in the entry-point group ``sphcore.extensions``. No module of sphcore
 imports from it.
 """
-import hashlib
-from pathlib import Path
-
 from .version import __version__  # noqa: F401
 
 
-def source_hash(exclude: tuple = ()) -> str:
-    """SHA-256 (16 hex digits) of the package's Python sources, files in `exclude` left out."""
-    root = Path(__file__).parent
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        rel = path.relative_to(root).as_posix()
-        if rel in exclude:
-            continue
-        digest.update(rel.encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
-
-
 def _isolate_numba_cache() -> None:
-    """numba's cache in a folder named by the source hash, and never a failed run because of
-    the cache (`sphcore.cache`)."""
-    from . import cache
+    """numba's cache in a folder named by the simulation code's hash (`sphcore.sources`: every
+    jitted loop is simulation code, so an edit of a figure, a report or the quotes compiles
+    nothing again), and never a failed run because of the cache (`sphcore.cache`)."""
+    from . import cache, sources
 
-    cache.isolate(source_hash())
+    cache.isolate(sources.hashes()["sim"])
 
 
 _isolate_numba_cache()

@@ -1,9 +1,10 @@
 """numba's on-disk cache of sphcore's jitted loops (docs/design.md#numba).
 
-The cache lives in ``$XDG_CACHE_HOME/sphcore/numba/<source hash>`` (``~/.cache`` without
-XDG_CACHE_HOME), one folder per state of the sources: numba invalidates a cached function when
-*its own* file changes, not when a jitted function it calls from another module does, and a
-stale cross-module cache can crash. A NUMBA_CACHE_DIR set by the user is used as it is.
+The cache lives in ``$XDG_CACHE_HOME/sphcore/numba/<simulation hash>`` (``~/.cache`` without
+XDG_CACHE_HOME), one folder per state of the simulation code (``sources.hashes()["sim"]``, which
+covers every module with a jitted loop): numba invalidates a cached function when *its own* file
+changes, not when a jitted function it calls from another module does, and a stale cross-module
+cache can crash. A NUMBA_CACHE_DIR set by the user is used as it is.
 
 A cache is a speed-up, never a reason for a run to fail. :func:`isolate` (called when sphcore
 is imported, before numba reads its configuration) and the hooks it puts into numba make sure that
@@ -11,7 +12,7 @@ is imported, before numba reads its configuration) and the hooks it puts into nu
 - an unwritable folder (a read-only HOME, a full disk) falls back to a folder in the temporary
   directory, and with none writable caching is off for the process;
 - numba never falls back to caching in ``sphcore/__pycache__``, which is not keyed by the
-  source hash (a sphcore function that cannot be cached in the chosen folder is compiled
+  simulation hash (a sphcore function that cannot be cached in the chosen folder is compiled
   uncached);
 - a damaged cache file (truncated, half-written) is removed and its function recompiled, and
   a cache that cannot be written (disk full) leaves the compiled code in memory;
@@ -91,9 +92,9 @@ def _ours(py_func) -> bool:
 
 
 def _locator():
-    """numba's locator of sphcore's functions in a cache folder named by the source hash: the
+    """numba's locator of sphcore's functions in a cache folder named by the simulation hash: the
     file's folder in the package (``sphcore/schemes``), and not, as numba's own locators, a hash of
-    the file's absolute path. The folder's name already holds the hash of every source, and numba
+    the file's absolute path. The folder's name already holds the hash of every module with a jitted loop, and numba
     keys each entry on the hash of the file's content and of the function's bytecode, so a second
     copy of the same sources (another clone, a worktree) loads the first one's compiled code. In a
     NUMBA_CACHE_DIR of the user's, which holds every source state, numba's own locator keeps each

@@ -28,16 +28,22 @@ def _digest(paths) -> str:
     return h.hexdigest()[:16]
 
 
-@functools.lru_cache(maxsize=1)
-def hashes() -> dict:
-    """SHA-256 (16 hex digits) of the simulation code ("sim": every sphcore module but the
-    post-processing and report ones), the post-processing code ("post") and the report code
-    ("report"), as the sources are on disk when first asked (once per process)."""
+def groups() -> dict:
+    """The sources of each hash: the simulation code ("sim": every sphcore module but the
+    post-processing, report and UNHASHED ones), the post-processing code ("post") and the report
+    code ("report"), each a sorted list of paths."""
     files = sorted(p for p in PACKAGE.rglob("*.py") if p.name not in UNHASHED)
     post = [p for p in files if p.name in POST_FILES and p.parent == PACKAGE]
     report = [p for p in files if p.relative_to(PACKAGE).parts[0] == REPORTS]
     sim = [p for p in files if p not in post and p not in report]
-    return {"sim": _digest(sim), "post": _digest(post), "report": _digest(report)}
+    return {"sim": sim, "post": post, "report": report}
+
+
+@functools.lru_cache(maxsize=1)
+def hashes() -> dict:
+    """SHA-256 (16 hex digits) of each group of sources (`groups`), as the sources are on disk when
+    first asked (once per process)."""
+    return {name: _digest(paths) for name, paths in groups().items()}
 
 
 @functools.lru_cache(maxsize=1)

@@ -346,14 +346,16 @@ def test_a_truncated_cache_file_costs_a_recompile_and_one_warning(tmp_path):
 
 @pytest.mark.slow  # three subprocesses that import sphcore
 def test_a_second_copy_of_the_same_sources_loads_the_first_ones_cache(tmp_path):
-    """Another clone of the same commit compiles nothing: the cache is found by the source state
-    and the file's place in the package, not by the clone's path; an edited copy compiles anew.
-    (One small jitted function stands for all: each is found the same way.)"""
+    """Another clone of the same commit compiles nothing: the cache is found by the simulation
+    code's state and the file's place in the package, not by the clone's path; a copy with
+    edited simulation code compiles anew, one with an edited figure does not. (One small jitted
+    function stands for all: each is found the same way.)"""
     env = clean_env(XDG_CACHE_HOME=tmp_path / "cache")
-    for name in ("one", "two", "edited"):
+    for name in ("one", "two", "edited", "plot_edited"):
         shutil.copytree(ROOT / "sphcore", tmp_path / name / "sphcore", ignore=shutil.ignore_patterns("__pycache__"))
-    with open(tmp_path / "edited" / "sphcore" / "version.py", "a") as f:
-        f.write("# another source state\n")
+    for edited in ("edited/sphcore/version.py", "plot_edited/sphcore/plots.py"):
+        with open(tmp_path / edited, "a") as f:
+            f.write("# another source state\n")
 
     def wrap_in(copy):
         code = "from sphcore.schemes import particle_loops as lk; assert lk.wrap(2.5, 1.0) == 0.5"
@@ -365,7 +367,9 @@ def test_a_second_copy_of_the_same_sources_loads_the_first_ones_cache(tmp_path):
     first = wrap_in("one")
     assert first
     assert wrap_in("two") == first  # loaded: not one entry compiled or written again
-    assert len(wrap_in("edited")) == 2 * len(first)  # a folder of its own for the edited sources
+    both = wrap_in("edited")
+    assert len(both) == 2 * len(first)  # a folder of its own for the edited simulation code
+    assert wrap_in("plot_edited") == both  # loaded from the first folder: a figure's code holds no loop
     # a NUMBA_CACHE_DIR of the user's holds every source state: there each copy keeps its own files
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache" / "user")
     first = wrap_in("one")
@@ -388,7 +392,7 @@ def test_an_unwritable_cache_folder_falls_back_to_the_temporary_folder(read_only
     env.pop("XDG_CACHE_HOME", None)
     warnings = tiny_run(tmp_path / "a.nc", env, cwd=tmp_path)
     assert len(warnings) == 1 and "not writable" in warnings[0] and str(tmp_path / "tmp") in warnings[0], warnings
-    assert list((tmp_path / "tmp").rglob("*.nbi"))  # cached there, keyed by the source hash
+    assert list((tmp_path / "tmp").rglob("*.nbi"))  # cached there, keyed by the simulation hash
     assert not list(src.rglob("*.nbi"))  # and never next to the sources
     assert tiny_run(tmp_path / "b.nc", env, cwd=tmp_path) == [warnings[0]]  # loaded: no other warning
 

@@ -355,6 +355,33 @@ def test_source_hashes_split_simulation_and_post_processing():
     assert set(hashes) == {"sim", "post", "report"} and len(set(hashes.values())) == 3
 
 
+def test_every_jitted_loop_is_simulation_code_whose_hash_names_numbas_cache():
+    """numba's cache folder is named by the simulation code's hash (docs/design.md#numba), which is
+    sound only while no module outside that hash (post-processing, reports, UNHASHED) defines a
+    jitted function: an edit there would otherwise load stale compiled code."""
+    import importlib
+
+    from numba.core.registry import CPUDispatcher
+
+    from sphcore import cache
+
+    def jitted(path):  # the module's own jitted functions (sphcore.__main__, the CLI's entry, is not imported)
+        name = ".".join(("sphcore", *path.relative_to(sources.PACKAGE).with_suffix("").parts)).removesuffix(".__init__")
+        if name == "sphcore.__main__":
+            return []
+        return [key for key, value in vars(importlib.import_module(name)).items()
+                if isinstance(value, CPUDispatcher) and value.py_func.__module__ == name]
+
+    groups = sources.groups()
+    outside = [*groups["post"], *groups["report"], *(sources.PACKAGE / name for name in sources.UNHASHED)]
+    assert len(outside) == len(sources.POST_FILES) + len(groups["report"]) + len(sources.UNHASHED) > 10
+    assert {path.name: jitted(path) for path in outside} == {path.name: [] for path in outside}
+    inside = {path.name: jitted(path) for path in groups["sim"]}
+    assert "block_rates" in inside["wcsph_loops.py"] and "exp_neg" in inside["particle_loops.py"]  # it sees them
+    if cache._state["keyed"]:
+        assert cache._state["folder"].name == sources.hashes()["sim"]
+
+
 def test_the_schema_knows_every_figure_and_report_and_no_other():
     """The config names only products sphcore can make (the schema lists them, so that a typo
     fails before any job): the same names as plots.FIGURES and products' reports."""
