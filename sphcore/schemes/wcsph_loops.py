@@ -109,15 +109,8 @@ PU, PV, SU, SV, CONT = range(5)
 
 
 @numba.njit(fastmath=FAST, cache=True)
-def take(row, t):
-    """row -= t[:row.size]: the sources' side of a span's pair terms (`block_rates`)."""
-    for j in range(row.shape[0]):
-        row[j] -= t[j]
-
-
-@numba.njit(fastmath=FAST, cache=True)
 def add(row, t):
-    """row += t[:row.size] (`block_rates`)."""
+    """row += t[:row.size]: the sources' side of a span's pair terms (`block_rates`)."""
     for j in range(row.shape[0]):
         row[j] += t[j]
 
@@ -130,8 +123,9 @@ def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks,
     last). The pressures p = c2 (rho - rho0) + p_bg are computed here from the densities, 1/rho^2
     from 1/rho (inv[0]): fewer loads in the loop that bounds the step.
 
-    The span loop writes a span's five pair terms to five arrays of its own (t), and five loops of
-    one stream each then take them from the sources' rows of buf. LLVM vectorises a span loop
+    The span loop writes the sources' side of a span's five pair terms (the first four negated)
+    to five arrays of its own (t), and five loops of one stream each then add them to the
+    sources' rows of buf. LLVM vectorises a span loop
     behind run-time checks that the arrays it writes overlap none that it reads; with the five
     rows of buf written in it (read, add, write back) those checks were about 50 per span of some
     20 slots and cost more than the span's arithmetic (docs/benchmarks.md)."""
@@ -181,15 +175,15 @@ def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks,
                 su += tsu
                 sv += tsv
                 cont += tc
-                t_pu[j] = tpu
-                t_pv[j] = tpv
-                t_su[j] = tsu
-                t_sv[j] = tsv
+                t_pu[j] = -tpu
+                t_pv[j] = -tpv
+                t_su[j] = -tsu
+                t_sv[j] = -tsv
                 t_c[j] = tc
-            take(buf[PU, bb:bb + m], t_pu)
-            take(buf[PV, bb:bb + m], t_pv)
-            take(buf[SU, bb:bb + m], t_su)
-            take(buf[SV, bb:bb + m], t_sv)
+            add(buf[PU, bb:bb + m], t_pu)
+            add(buf[PV, bb:bb + m], t_pv)
+            add(buf[SU, bb:bb + m], t_su)
+            add(buf[SV, bb:bb + m], t_sv)
             add(buf[CONT, bb:bb + m], t_c)
             k += m
         own = blocks.part[c, 0] + a - blocks.colstart[c]
