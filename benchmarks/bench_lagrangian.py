@@ -34,8 +34,8 @@ from scipy.spatial import cKDTree
 
 from benchmarks import write_report
 from sphcore import RunParams, extensions, kernels, scenes
+from sphcore.schemes import particle_data
 from sphcore.schemes import particles as lg
-from sphcore.schemes import particle_loops as lk
 
 OUT = Path("results/reports/bench_lagrangian.md")
 H = (1 / 40, 1 / 80)
@@ -49,8 +49,8 @@ class Case:
     """A sorted particle state, its kernel tables and wall values."""
 
     lat: lg.Lattice
-    fluid: lk.Fluid
-    walls: lk.Walls
+    fluid: particle_data.Fluid
+    walls: particle_data.Walls
     neighbours: lg.Neighbours
     lap: np.ndarray
     mu: float

@@ -67,7 +67,7 @@ def main(out="results/reports/bench_rows.md") -> str:
     lines = ["# Row-model lattice sums (`python -m benchmarks.bench_rows`)", "",
              f"<!-- made by sphcore {sphcore.__version__} git {io.provenance()['git_commit']} -->", "",
              f"Machine: {os.cpu_count()} cores, shared (load = 1-minute load average right after the timing); "
-             f"the row model is serial (numba {numba.__version__}). Factored: `rows.lattice_sum`; "
+             f"the row model is serial (numba {numba.__version__}). Factored: `rows_loops.lattice_sum`; "
              "direct: one exponential per term (tests/test_rows.py).", "",
              "## 1. one lattice sum, factored vs direct (20000 random (delta, dy) per h/dx)", "",
              "| h/dx | max relative difference of E | same terms in every pair |", "|---|---|---|"]

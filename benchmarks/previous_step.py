@@ -22,6 +22,7 @@ import numba
 import numpy as np
 from numba import prange
 
+from sphcore.schemes import particle_data
 from sphcore.schemes import particle_loops as lk
 from sphcore.schemes import particles as lg
 from sphcore.schemes import wcsph
@@ -31,7 +32,7 @@ from sphcore.schemes import wcsph_loops as wk
 #: sphcore's cached loops this step calls (wall_values, wall_states) see only sphcore's types: a
 #: namedtuple class of this module in their signatures would put `benchmarks` into sphcore's
 #: cache index, which a process without `benchmarks` on its path then finds damaged
-Table = lk.Table
+Table = particle_data.Table
 
 # -- 8f25100's exp: 2^(-n/8) from a table times a degree-8 Taylor polynomial ----------
 EXP_INV = 11.541560327111707  # 8/ln 2

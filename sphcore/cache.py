@@ -6,8 +6,8 @@ covers every module with a jitted loop): numba invalidates a cached function whe
 changes, not when a jitted function it calls from another module does, and a stale cross-module
 cache can crash. A NUMBA_CACHE_DIR set by the user is used as it is.
 
-A cache is a speed-up, never a reason for a run to fail. :func:`isolate` (called when sphcore
-is imported, before numba reads its configuration) and the hooks it puts into numba make sure that
+A cache is a speed-up, never a reason for a run to fail. :func:`isolate` (called by `sphcore.jit`,
+which every module with a jitted loop imports before numba) and the hooks it puts into numba make sure that
 
 - an unwritable folder (a read-only HOME, a full disk) falls back to a folder in the temporary
   directory, and with none writable caching is off for the process;

@@ -22,7 +22,7 @@ SECONDS_PER = {
     "band_lu": 3.4e-9,  # the banded LU of the implicit and steady solves: per unknown x (half band)^2
     "pair": 4.0e-9,  # one particle pair of one evaluation (particle_loops.evaluate)
     "wcsph_pair": 1.0e-8,  # one pair of one wcsph evaluation (wcsph_loops: pressure, u, v and continuity)
-    "term": 5.0e-9,  # one lattice term of the row model (rows.lattice_sum)
+    "term": 5.0e-9,  # one lattice term of the row model (rows_loops.lattice_sum)
     "mean_sum": 2.3e-7,  # one (row x lattice term) of the rows' stationary operator (rows.mean_sums, numpy)
     "quadrature": 2.0e-5,  # continuous build: one (near-wall row x quadrature point) ... per r^2
     "shepard": 0.6e-6,  # continuous build with a Shepard average (ADAMI): per r^3 (r: support in nodes)

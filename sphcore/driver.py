@@ -26,16 +26,16 @@ import math
 import resource
 import time
 
-import numba
 import numpy as np
 
-from . import budget, integrators, kernels, registry, scenes, schemes, slip
+from . import budget, integrators, kernels, lazy, registry, scenes, schemes, slip
 from .cost import LONG_RUN_S
 from .errors import ParameterError
 from .params import RunParams, _show, check_resources, most_unusual
-from .record import make_record, series
 from .result import RunResult
 from .stops import DIVERGED, REASONS, RUNNING, T_MAX, Stop
+
+recorder = lazy.module("sphcore.record")  # the jitted recorder (`record`, below, makes its Record)
 
 # -- the loop -----------------------------------------------------------------------
 
@@ -105,6 +105,8 @@ def drive(advance, progress=None, dt: float = 0.0, chunk: int = 16) -> tuple[int
 
 def threads_used(requested: int) -> int:
     """The numba threads a run gets: the requested number, at most what numba was started with."""
+    import numba
+
     return max(1, min(requested, numba.config.NUMBA_NUM_THREADS))
 
 
@@ -112,6 +114,8 @@ def run(p: RunParams, progress=None) -> RunResult:
     """Run the simulation p describes; `progress` (a sphcore.progress.Progress) hears about long runs.
 
     The result records the threads that ran (a note says so when fewer than requested)."""
+    import numba
+
     if not isinstance(p, RunParams):
         raise TypeError(f"run: expected a sphcore.RunParams, got {type(p).__name__} {_show(p)}; "
                         "build one with sphcore.RunParams(scheme=..., extension=..., h=..., hdx=...)")
@@ -134,7 +138,7 @@ def run(p: RunParams, progress=None) -> RunResult:
                              max_steps)
 
     def record():
-        return make_record(problem.walls, problem.lap_idx, problem.x2.size, snapshot_steps(p, dt),
+        return recorder.make_record(problem.walls, problem.lap_idx, problem.x2.size, snapshot_steps(p, dt),
                            window_steps(p, dt, max_steps))
 
     integrator = setup.integrator
@@ -229,7 +233,7 @@ def assemble(p, scene, kernel, problem, rec, integrator, steps, reason, residual
         stack = [np.vstack([s, f[None]]) for s, f in zip(stack, (u, lap, u_std if u_std is not None else u))]
     walls = [slip.apply(functional, u) for functional in problem.walls]
     final_row = [t_final, walls[0], lap[problem.lap_idx[0]], walls[1], lap[problem.lap_idx[1]]]
-    wall_series = series(rec, steps, final_row)
+    wall_series = recorder.series(rec, steps, final_row)
     column = slip.Column(problem.x2, scene.u_exact(problem.x2), p.h, scene.u_bottom, scene.u_top,
                          not problem.layered, kernel)
     counts = rec.window_count

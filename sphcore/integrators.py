@@ -30,11 +30,13 @@ import dataclasses
 import math
 from typing import Callable
 
-import numba
 import numpy as np
 
-from . import record, registry, timestep
+from . import lazy, registry, timestep
 from .stops import CONVERGED, DIVERGED, RUNNING
+
+column_loops = lazy.module("sphcore.column_loops")
+record = lazy.module("sphcore.record")
 
 C_IMPLICIT = 0.5  # implicit dt in units of the slowest diffusion time 1/(pi^2 nu)
 #: the time at which the steady solve's state is stored: exp(-pi^2 nu t) of the slowest mode
@@ -121,59 +123,7 @@ def predictor_corrector_step(problem, p, scene):
     return timestep.choose(p, scene, problem.stiffness(p.stability_estimate), 1.0, problem.extra_bounds(p, scene))
 
 
-# -- column integrators ------------------------------------------------------------------
-
-EMPTY = np.zeros(0)
-
-
-@numba.njit(fastmath={"reassoc", "contract"}, cache=True)
-def stencil_dot(stencil, u, first):
-    """sum_q stencil[q] u[first + q]: one row of a banded product, summed in vector lanes."""
-    acc = 0.0
-    for q in range(stencil.shape[0]):
-        acc += stencil[q] * u[first + q]
-    return acc
-
-
-@numba.njit(parallel=True, cache=True)
-def euler_chunk(band, stencil, i0, i1, c, u, lap, rec, k, k_end, dt, mu, rho, gradp, tol, growth_bound, max_steps):
-    """Explicit Euler u^{k+1} = u^k + dt/rho (mu (A u^k + c) - gradP) from step k to k_end.
-
-    `u` and `lap` (= mu <Lap u> of u) are updated in place; a state that is
-    non-finite or beyond growth_bound is not accepted (DIVERGED, u keeps the
-    last finite state). Rows i0 <= i < i1 of A are all `stencil`
-    (`ColumnOperator.interior`): their product reads the stencil, not the band,
-    in the same order. The banded product is written out here rather than
-    calling the parallel `band_matvec`: a cached function that calls a
-    parallel one from another module segfaults when loaded from the cache
-    (numba issue #8578).
-    """
-    n, width = band.shape
-    K = (width - 1) // 2
-    u_new = np.empty(n)
-    while True:
-        for i in numba.prange(n):  # mu (A u + c), A banded; each row written by one thread
-            if i0 <= i < i1:
-                acc = stencil_dot(stencil, u, i - K)
-            else:
-                lo = max(0, K - i)
-                acc = stencil_dot(band[i, lo:min(width, n - i + K)], u, i + lo - K)
-            lap[i] = mu * (acc + c[i])
-        res = 0.0
-        for i in range(n):
-            res = max(res, abs(lap[i] - gradp))
-        code = record.observe(rec, k, k * dt, u, lap, EMPTY, res, tol, max_steps)
-        if code != RUNNING:
-            return k, code, res
-        for i in range(n):
-            u_new[i] = u[i] + (dt / rho) * (lap[i] - gradp)
-            if not np.isfinite(u_new[i]) or abs(u_new[i]) > growth_bound:
-                return k, DIVERGED, res
-        u[:] = u_new
-        k += 1
-        if k >= k_end:
-            return k, RUNNING, res
-
+# -- column integrators (their loops: `sphcore.column_loops`) -----------------------------
 
 @register("euler", "explicit Euler (the paper's sec. V and VI)", "column", explicit_step)
 def euler(problem, run, rec):
@@ -181,8 +131,8 @@ def euler(problem, run, rec):
     i0, i1, stencil = op.interior
 
     def advance(k, k_end):
-        return euler_chunk(op.band, stencil, i0, i1, op.c, problem.u, problem.lap, rec, k, k_end, run.dt, run.mu,
-                           run.rho, run.gradp, run.tol, run.growth_bound, run.max_steps)
+        return column_loops.euler_chunk(op.band, stencil, i0, i1, op.c, problem.u, problem.lap, rec, k, k_end,
+                                        run.dt, run.mu, run.rho, run.gradp, run.tol, run.growth_bound, run.max_steps)
     return advance
 
 
@@ -190,7 +140,9 @@ def _observe_column(problem, rec, run, k):
     """mu <Lap u> of the column state, its residual, and observe() of step k."""
     problem.lap[:] = run.mu * problem.op.apply(problem.u)
     residual = float(np.max(np.abs(problem.lap - run.gradp)))
-    return record.observe(rec, k, k * run.dt, problem.u, problem.lap, EMPTY, residual, run.tol, run.max_steps), residual
+    code = record.observe(rec, k, k * run.dt, problem.u, problem.lap, column_loops.EMPTY, residual, run.tol,
+                          run.max_steps)
+    return code, residual
 
 
 @register("implicit", "backward Euler, one banded LU, dt = 0.5/(pi^2 nu)", "column", implicit_step,

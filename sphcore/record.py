@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import collections
 
+from . import jit  # noqa: F401  (numba's cache folder first)
 import numba
 import numpy as np
 

@@ -1,7 +1,8 @@
 """The layers of sphcore (docs/design.md#layers): the drawing there is the rule this module checks.
 
-Every import in sphcore/ counts, at the top of a module or inside a function, and a package
-that imports its submodules by discovery (pkgutil) imports each of them. The checks: no import
+Every import in sphcore/ counts, at the top of a module or inside a function, a module named
+to `sphcore.lazy` (imported when first used) too, and a package that imports its submodules by
+discovery (pkgutil) imports each of them but its jitted ``*_loops`` modules. The checks: no import
 circle; every module in exactly one layer of the drawing, importing only from its own layer or
 below; nothing imports the package's facade (``sphcore/__init__.py``).
 """
@@ -10,6 +11,8 @@ from __future__ import annotations
 import ast
 import fnmatch
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -51,8 +54,11 @@ def import_graph() -> dict:
                     if node.level else node.module or ""
                 if base.split(".")[0] == "sphcore":
                     edges |= {f"{base}.{a.name}" if f"{base}.{a.name}" in mods else owner(base) for a in node.names}
-        if package and "pkgutil.iter_modules(__path__)" in source:  # imports every submodule
-            edges |= {m for m in mods if m.rpartition(".")[0] == name}
+            elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "module"
+                  and isinstance(node.func.value, ast.Name) and node.func.value.id == "lazy"):  # lazy.module("sphcore.x")
+                edges.add(owner(node.args[0].value))
+        if package and "pkgutil.iter_modules(__path__)" in source:  # every submodule but the loops
+            edges |= {m for m in mods if m.rpartition(".")[0] == name and not m.endswith("_loops")}
         graph[name] = edges - {name}
     return graph
 
@@ -139,3 +145,39 @@ def test_nothing_imports_the_facade():
 @pytest.mark.slow
 def test_the_vocabulary_and_the_record_import_no_physics(module, allowed):
     assert import_graph()[module] <= allowed
+
+
+def test_every_module_with_a_jitted_loop_imports_jit_before_numba():
+    """numba's cache folder is chosen before the first loop is compiled (`sphcore.jit`): in every
+    module that imports numba at its top, ``from . import jit`` (or ``..``) comes first; a function
+    that only asks numba its thread count imports it inside (driver, cli)."""
+    late = []
+    for name, (path, _) in modules().items():
+        tree = ast.parse(path.read_text())
+        tops = [node for node in tree.body if isinstance(node, (ast.Import, ast.ImportFrom))]
+        numba_at = [i for i, node in enumerate(tops) if isinstance(node, ast.Import) and
+                    any(a.name.split(".")[0] == "numba" for a in node.names) or
+                    isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "numba"]
+        jit_at = [i for i, node in enumerate(tops) if isinstance(node, ast.ImportFrom) and node.level and
+                  not node.module and any(a.name == "jit" for a in node.names)]
+        if numba_at and not (jit_at and jit_at[0] < numba_at[0]):
+            late.append(name)
+    assert late == []
+
+
+@pytest.mark.slow  # a subprocess that imports sphcore and runs
+def test_importing_sphcore_for_the_pipeline_and_its_products_imports_no_numba():
+    """The registries name their loop modules by `sphcore.lazy`: Snakemake's plan and dry runs, a
+    figure, a table, a report and the quotes import no numba (0.2-0.6 s of every such process);
+    a run imports it, with its cache folder chosen first."""
+    code = ("import sys\nimport sphcore\n"
+            "from sphcore import pipeline, products, plots, quotes, io, selection, theory\n"
+            "from sphcore.reports import claims, speed\n"
+            "print('numba' in sys.modules)\n"
+            "sphcore.run(sphcore.RunParams(scheme='eulerian', extension='ASM', h=0.1, hdx=2.0, t_max=1e-3))\n"
+            "from numba.core import config\n"
+            "from sphcore import cache\n"
+            "print('numba' in sys.modules, config.CACHE_DIR == str(cache._state['folder']))\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split() == ["False", "True", "True"], proc.stdout + proc.stderr[-2000:]

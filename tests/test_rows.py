@@ -11,7 +11,8 @@ import sphcore
 from sphcore import RunParams, extensions, kernels, scenes
 
 from sphcore.schemes import rows as lr
-from sphcore.schemes.rows import C_PAIR, CUT2, DX, GAMMA_SCALE, INV_H2
+from sphcore.schemes import rows_loops
+from sphcore.schemes.rows_loops import C_PAIR, CUT2, DX, GAMMA_SCALE, INV_H2
 from conftest import every_extension  # tests/ is on sys.path (pytest imports conftest.py from there)
 
 EXTENSIONS = every_extension()  # the built-ins and the test plug-ins (conftest.PLUGINS)
@@ -145,7 +146,7 @@ def sum_tables(hdx: float, seed: int = 0, n: int = 20000, kernel_form: bool = Fa
     dy[n // 2:] = rng.integers(0, int(cutoff / dx) + 1, n - n // 2) * dx * rng.choice([1.0, 0.5], n - n // 2)
     worst, same = 0.0, True
     for de, y in zip(delta, dy):
-        e, c = lr.lattice_sum(de, y * y, math.exp(-y * y), kc, cm)
+        e, c = rows_loops.lattice_sum(de, y * y, math.exp(-y * y), kc, cm)
         e0, c0 = direct_lattice_sum(de, y, kc, M, kernel_form)
         same &= c == c0
         if e0 != 0.0:  # relative to the sum of |terms| (the kernel form's terms change sign)
@@ -177,7 +178,7 @@ def test_the_mean_lattice_sum_is_the_average_over_offsets(hdx, kernel_form):
     cm = np.exp(-(np.arange(int(math.ceil(cutoff / dx)) + 2) * dx) ** 2)
     dy = np.array([0.0, 0.3, 1.1, 2.0, 2.9])
     offsets = (np.arange(20000) + 0.5) / 20000 * dx
-    average = [np.mean([lr.lattice_sum(d, y * y, math.exp(-y * y), kc, cm)[0] for d in offsets]) for y in dy]
+    average = [np.mean([rows_loops.lattice_sum(d, y * y, math.exp(-y * y), kc, cm)[0] for d in offsets]) for y in dy]
     closed = lr.mean_lattice_sums(dy * dy, np.exp(-dy * dy), kc)
     np.testing.assert_allclose(closed, average, rtol=1e-7, atol=2e-8 * (8 if kernel_form else 1))
 

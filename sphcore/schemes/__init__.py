@@ -19,7 +19,8 @@ from ..registry import (KINDS, MODELS, SCHEMES, Model, Scheme, get, integrators_
                         register, register_model, undefined)
 
 for _module in pkgutil.iter_modules(__path__):
-    importlib.import_module(f"{__name__}.{_module.name}")
+    if not _module.name.endswith("_loops"):  # the jitted loops: imported when first used (`sphcore.lazy`)
+        importlib.import_module(f"{__name__}.{_module.name}")
 
 
 def describe(plugins=()) -> str:

@@ -14,8 +14,11 @@ from __future__ import annotations
 import dataclasses
 import functools
 
-import numba
 import numpy as np
+
+from .. import lazy
+
+column_loops = lazy.module("sphcore.column_loops")
 
 
 @dataclasses.dataclass
@@ -64,7 +67,7 @@ class ColumnOperator:
         return i0 + K, i1 + K, self.band[mid].copy()
 
     def apply(self, u: np.ndarray) -> np.ndarray:
-        return band_matvec(self.band, u) + self.c
+        return column_loops.band_matvec(self.band, u) + self.c
 
     def to_sparse(self):
         """A as a scipy.sparse CSR matrix."""
@@ -118,24 +121,6 @@ class ColumnOperator:
         extrapolated, `sphcore.slip`)."""
         return tuple(float(np.dot(u[idx], w)) + (0.0 if naive else offset)
                      for idx, w, offset in (self.wall_bottom, self.wall_top))
-
-
-
-
-@numba.njit(parallel=True, cache=True)
-def band_matvec(band, u):
-    """y = A u for A in diagonal-offset band storage (each row written by one thread)."""
-    n, width = band.shape
-    K = (width - 1) // 2
-    y = np.empty(n)
-    for i in numba.prange(n):
-        lo = max(0, K - i)
-        hi = min(width, n - i + K)
-        s = 0.0
-        for k in range(lo, hi):
-            s += band[i, k] * u[i + k - K]
-        y[i] = s
-    return y
 
 
 class RowBuilder:

@@ -45,12 +45,13 @@ import math
 
 import numpy as np
 
-from .. import budget, kernels, registry, scenes, slip
+from .. import budget, kernels, lazy, registry, scenes, slip
 from ..cost import PARTICLE_BYTES, SECONDS_PER, WALL_POINT_BYTES, Size, count
 from ..errors import ParameterError
 from ..registry import Model, register_model
-from . import particle_loops as lk
-from .particle_loops import Consts, Fluid, Grid, Layout, Table, Walls
+from .particle_data import Consts, Fluid, Grid, Layout, Table, Walls
+
+lk = lazy.module("sphcore.schemes.particle_loops")
 
 #: cells are (reach / CELL_SPLIT[0]) x (reach / CELL_SPLIT[1]) or larger, reach = R h + skin;
 #: (1, 1): cells >= reach. Columns reach/2 wide (5 virtual columns), rows reach/12 high, so that

@@ -24,7 +24,7 @@ wall rows at offset 0 (U0M, TAK, TAKR, TAKC, ADAMI) or ASM ghost rows mirroring
 fluid rows j < n_w with their offsets s_j. The strip length L1 drops out
 exactly (the periodic images fill the infinite lattice).
 
-Each lattice sum is factored (`lattice_sum`): with d = delta reduced to
+Each lattice sum is factored (`rows_loops.lattice_sum`, where the jitted loops are): with d = delta reduced to
 [-dx/2, dx/2),
 
 .. math::
@@ -37,7 +37,7 @@ not move in x2), so a pair costs two exponentials and a multiply-add recurrence
 (q^m for m > 0, q^{-|m|} for m < 0) over its terms instead of one exponential
 per term. The terms are the same as in the direct sum: each is kept by the test
 (d + m dx)^2 + Delta_2^2 < cutoff^2. E(-delta, -Delta_2) = E(delta, Delta_2), so
-the fluid pairs (i, j) and (j, i) share one sum (`pair_sums`).
+the fluid pairs (i, j) and (j, i) share one sum (`rows_loops.pair_sums`).
 
 Per evaluation the cost is N rows x ~R h/dx source rows x (2 exponentials +
 ~2R h/dx terms) instead of N M1 particles x ~pi (R h/dx)^2 neighbours.
@@ -51,151 +51,17 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-from .. import budget, kernels, slip
+from .. import budget, kernels, lazy, slip
 from ..cost import SECONDS_PER, Size
 from ..registry import Model, register_model
 from .column import ColumnProblem
 from .column_operator import ColumnOperator
 
-
-#: kc = [dx, cutoff^2, 1/h^2, C, sigma V/h^2, the wall rows' volume over a fluid row's, 1: the kernel's
-#: second derivative instead of Morris's eq. (3) (the weight e (q^2 - 1), `kernels.Gaussian.f1_kernel`)]
-DX, CUT2, INV_H2, C_PAIR, GAMMA_SCALE, WALL_VOLUME, KERNEL_FORM = range(7)
+rl = lazy.module("sphcore.schemes.rows_loops")
 
 
-@numba.njit(cache=True)
-def lattice_sum(delta, dy2, ey, kc, cm):
-    r"""(E(delta, dy), number of lattice terms inside the cutoff) for dy2 = dy^2, ey = e^{-dy^2/h^2}.
-
-    E = ey e^{-d^2/h^2} [c_0 + sum_{m >= 1} c_m q^m + sum_{m >= 1} c_m q^{-m}], q = e^{-2 d dx/h^2},
-    cm[m] = c_m = e^{-m^2 dx^2/h^2}, d = delta - dx floor(delta/dx + 1/2). On each side of m = 0,
-    |d +- m dx| grows with m, so the terms inside the cutoff ((d +- m dx)^2 + dy^2 < cutoff^2, the
-    direct sum's test) are those before the first one outside; q^{+-m} by repeated multiplication.
-    """
-    dx, cut2 = kc[DX], kc[CUT2]
-    d = delta - dx * math.floor(delta / dx + 0.5)
-    q = math.exp(-2.0 * d * dx * kc[INV_H2])
-    q_inv = 1.0 / q
-    acc = 0.0
-    acc2 = 0.0  # the same terms times (d +- m dx)^2, for the kernel's second derivative
-    n = 0
-    if d * d + dy2 < cut2:
-        acc = 1.0  # c_0 q^0
-        acc2 = d * d
-        n = 1
-    qm = 1.0
-    for m in range(1, cm.shape[0]):  # m = 1, 2, ...
-        d1 = d + m * dx
-        if d1 * d1 + dy2 >= cut2:
-            break
-        qm *= q
-        acc += cm[m] * qm
-        acc2 += cm[m] * qm * d1 * d1
-        n += 1
-    qm = 1.0
-    for m in range(1, cm.shape[0]):  # m = -1, -2, ...
-        d1 = d - m * dx
-        if d1 * d1 + dy2 >= cut2:
-            break
-        qm *= q_inv
-        acc += cm[m] * qm
-        acc2 += cm[m] * qm * d1 * d1
-        n += 1
-    scale = ey * math.exp(-d * d * kc[INV_H2])
-    if kc[KERNEL_FORM] != 0.0:  # sum of e (q^2 - 1), q^2 = ((d + m dx)^2 + dy^2)/h^2
-        return scale * ((acc2 + dy2 * acc) * kc[INV_H2] - acc), n
-    return scale * acc, n
-
-
-@numba.njit(cache=True)
-def pair_sums(sums, s, walls, geometry, kc, cm):
-    """Every lattice sum of one evaluation, with its number of terms:
-
-    ef[i, k] = E(s_{i+k} - s_i, x2_{i+k} - x2_i) for 0 <= k <= J (row i + k feels row i through the
-    same sum, E(-delta, -dy) = E(delta, dy)); ew[i, w] = E(offset_w - s_i, x2_w - x2_i) for the wall
-    rows within the cutoff (0 and 0 terms beyond it). Row i writes only row i of the tables."""
-    ef, nf, ew, nw = sums
-    dy2f, eyf, dy2w, eyw = geometry
-    wsrc = walls[4]
-    n_rows = s.shape[0]
-    for i in range(n_rows):
-        for k in range(min(ef.shape[1], n_rows - i)):
-            ef[i, k], nf[i, k] = lattice_sum(s[i + k] - s[i], dy2f[i, k], eyf[i, k], kc, cm)
-        for w in range(ew.shape[1]):
-            if dy2w[i, w] < kc[CUT2]:
-                offset = s[wsrc[w]] if wsrc[w] >= 0 else 0.0
-                ew[i, w], nw[i, w] = lattice_sum(offset - s[i], dy2w[i, w], eyw[i, w], kc, cm)
-            else:
-                ew[i, w] = 0.0
-                nw[i, w] = 0
-
-
-@numba.njit(cache=True)
-def wall_values(val, u, walls, sums, coef):
-    """val_w = k_U U_B - k_m u(mirror row) - k_s (Shepard average of the fluid rows at w),
-    the Shepard weights E(s_j - offset_w, x2_j - x2_w) = ew[j, w] (`pair_sums`)."""
-    wx2, wub, wdb, wyw, wsrc = walls
-    ew = sums[2]
-    for w in range(wx2.shape[0]):
-        mirror = u[wsrc[w]] if wsrc[w] >= 0 else 0.0
-        shepard = 0.0
-        if coef[2] != 0.0:
-            num = 0.0
-            den = 0.0
-            for j in range(u.shape[0]):
-                num += ew[j, w] * u[j]
-                den += ew[j, w]
-            shepard = num / den if den > 0.0 else 0.0
-        val[w] = coef[0] * wub[w] - coef[1] * mirror - coef[2] * shepard
-
-
-@numba.njit(cache=True)
-def row_laplacian(lap, gam, cnt, u, x2, walls, val, sums, kc, coef, scale):
-    """lap_i = scale C S_i / (1 + r(Gamma_i - 1)) for every row from the lattice sums of `pair_sums`;
-    gam_i = sum of E over fluid rows (self term included), cnt_i = terms evaluated.
-
-    Serial on purpose: a few hundred rows are less work than waking threads."""
-    wx2, wub, wdb, wyw, wsrc = walls
-    ef, nf, ew, nw = sums
-    n_rows = u.shape[0]
-    J = ef.shape[1] - 1
-    tak, beta_max, renorm = coef[3], coef[4], coef[5]
-    for i in range(n_rows):
-        ya, ua = x2[i], u[i]
-        sf = 0.0
-        g = 0.0
-        n = 0
-        for j in range(max(0, i - J), min(n_rows, i + J + 1)):
-            lo, k = (j, i - j) if j < i else (i, j - i)
-            e = ef[lo, k]
-            sf += e * (u[j] - ua)
-            g += e
-            n += nf[lo, k]
-        sw = 0.0
-        for w in range(wx2.shape[0]):
-            if nw[i, w] == 0:
-                continue
-            beta = min(beta_max, 1.0 + wdb[w] / abs(ya - wyw[w]))
-            sw += ew[i, w] * (val[w] + tak * ((1.0 - beta) * ua + beta * wub[w]) - ua)
-            n += nw[i, w]
-        if kc[WALL_VOLUME] != 1.0:
-            sw *= kc[WALL_VOLUME]
-        lap[i] = scale * kc[C_PAIR] * (sf + sw) / (1.0 + renorm * (kc[GAMMA_SCALE] * g - 1.0))
-        gam[i] = g
-        cnt[i] = n - 1  # the self pair
-
-
-@numba.njit(cache=True)
-def evaluate(lap, u, s, x2, walls, geometry, work, kc, cm, coef, mu):
-    """mu <Lap u> of every row into lap; returns the lattice terms evaluated."""
-    val, gam, cnt, sums = work
-    pair_sums(sums, s, walls, geometry, kc, cm)
-    wall_values(val, u, walls, sums, coef)
-    row_laplacian(lap, gam, cnt, u, x2, walls, val, sums, kc, coef, mu)
-    return np.sum(cnt)
 
 
 def wall_rows(p, ext, scene, n_rows: int, n_w: int, dx: float):
@@ -243,9 +109,9 @@ class RowSystem:
         self.kc = np.array([self.dx, cutoff ** 2, 1.0 / h ** 2, 4.0 * kernel.sigma * V / h ** 4,
                             kernel.sigma * V / h ** 2, wall_volume, float(self.kernel_form)])
         M = int(math.ceil(cutoff / self.dx)) + 1
-        self.cm = np.exp(-(np.arange(M + 1) * self.dx) ** 2 * self.kc[INV_H2])  # c_m, 0 <= m <= M
+        self.cm = np.exp(-(np.arange(M + 1) * self.dx) ** 2 * self.kc[rl.INV_H2])  # c_m, 0 <= m <= M
         self.J = int(math.ceil(cutoff / self.dx))
-        self.geometry = pair_geometry(self.x2, self.walls[0], self.J, self.kc[INV_H2])
+        self.geometry = pair_geometry(self.x2, self.walls[0], self.J, self.kc[rl.INV_H2])
         self.coef = ext.as_numba()
         self.m1 = max(1, int(round(p.L1 / self.dx)))  # only to state the equivalent particle count
 
@@ -258,7 +124,7 @@ class RowSystem:
 
     def laplacian(self, u, s, mu):
         lap = np.empty(self.n_rows)
-        terms = evaluate(lap, np.asarray(u, float), np.asarray(s, float), self.x2, self.walls, self.geometry,
+        terms = rl.evaluate(lap, np.asarray(u, float), np.asarray(s, float), self.x2, self.walls, self.geometry,
                          self.work(), self.kc, self.cm, self.coef, mu)
         return lap, int(terms)
 
@@ -268,21 +134,21 @@ class RowSystem:
         operator itself (`operator_matrix`)."""
         if self.kernel_form:
             sums = self.work()[3]
-            pair_sums(sums, np.zeros(self.n_rows), self.walls, self.geometry, self.kc, self.cm)
+            rl.pair_sums(sums, np.zeros(self.n_rows), self.walls, self.geometry, self.kc, self.cm)
             return float(np.max(np.abs(operator_matrix(self, sums)[0]).sum(axis=1)))
         val, gam, cnt, sums = self.work()
         u = -np.ones(self.n_rows)
         wx2, wub, wdb, wyw, wsrc = self.walls
         probe = (wx2, np.zeros_like(wub), wdb, wyw, wsrc)
-        pair_sums(sums, np.zeros(self.n_rows), probe, self.geometry, self.kc, self.cm)
+        rl.pair_sums(sums, np.zeros(self.n_rows), probe, self.geometry, self.kc, self.cm)
         lap = np.empty(self.n_rows)
-        row_laplacian(lap, gam, cnt, u, self.x2, probe, np.full(wx2.size, self.coef[1] + self.coef[2]), sums,
+        rl.row_laplacian(lap, gam, cnt, u, self.x2, probe, np.full(wx2.size, self.coef[1] + self.coef[2]), sums,
                       self.kc, self.coef, 1.0)
         # fluid_part: 2 C (Gamma_sum - 1) over the renormalisation, exactly as the particle solver;
         # lap above holds C * (wall part with u = -1) / renorm since sf = 0 for uniform u
         renorm = self.coef[5]
-        denominator = 1.0 + renorm * (self.kc[GAMMA_SCALE] * gam - 1.0)
-        fluid_part = 2.0 * self.kc[C_PAIR] * (gam - 1.0) / denominator
+        denominator = 1.0 + renorm * (self.kc[rl.GAMMA_SCALE] * gam - 1.0)
+        fluid_part = 2.0 * self.kc[rl.C_PAIR] * (gam - 1.0) / denominator
         return float(np.max(lap + fluid_part))
 
 
@@ -315,7 +181,7 @@ class RowModel:
 
     def evaluate(self) -> None:
         rs = self.rs
-        self.pairs += int(evaluate(self.lap, self.u, self.s, self.x2, rs.walls, rs.geometry, self.work, rs.kc,
+        self.pairs += int(rl.evaluate(self.lap, self.u, self.s, self.x2, rs.walls, rs.geometry, self.work, rs.kc,
                                    rs.cm, rs.coef, self.mu))
 
     def kick(self, dt_half: float) -> None:
@@ -376,14 +242,14 @@ def mean_lattice_sums(dy2, ey, kc):
     integrand carries (x^2 + dy^2)/h^2 - 1, `kernels.Gaussian.f1_kernel`); 0 beyond the cutoff."""
     from scipy.special import erf
 
-    h = 1.0 / math.sqrt(kc[INV_H2])
-    inside = dy2 < kc[CUT2]
+    h = 1.0 / math.sqrt(kc[rl.INV_H2])
+    inside = dy2 < kc[rl.CUT2]
     dy2 = np.where(inside, dy2, 0.0)  # beyond the cutoff (inf past the last row): masked below
-    a = np.sqrt(kc[CUT2] - dy2) / h
+    a = np.sqrt(kc[rl.CUT2] - dy2) / h
     integral = math.sqrt(math.pi) * erf(a)  # of e^{-t^2} over |t| < a
-    if kc[KERNEL_FORM] != 0.0:  # of e^{-t^2} (t^2 + dy^2/h^2 - 1)
-        integral = (dy2 * kc[INV_H2] - 0.5) * integral - a * np.exp(-a * a)
-    return np.where(inside, ey * h / kc[DX] * integral, 0.0)
+    if kc[rl.KERNEL_FORM] != 0.0:  # of e^{-t^2} (t^2 + dy^2/h^2 - 1)
+        integral = (dy2 * kc[rl.INV_H2] - 0.5) * integral - a * np.exp(-a * a)
+    return np.where(inside, ey * h / kc[rl.DX] * integral, 0.0)
 
 
 def mean_sums(rs: "RowSystem", u=None, same_speed: float = 0.0):
@@ -394,7 +260,7 @@ def mean_sums(rs: "RowSystem", u=None, same_speed: float = 0.0):
     as the mirror-image rows of Poiseuille flow) (docs/schemes.md#the-stationary-state-of-the-rows)."""
     n = rs.n_rows
     lattice = rs.work()[3]
-    pair_sums(lattice, np.zeros(n), rs.walls, rs.geometry, rs.kc, rs.cm)  # every offset 0
+    rl.pair_sums(lattice, np.zeros(n), rs.walls, rs.geometry, rs.kc, rs.cm)  # every offset 0
     ef, nf, ew, nw = lattice
     dy2f, eyf, dy2w, eyw = rs.geometry
     src = rs.walls[4]
@@ -420,8 +286,8 @@ def operator_matrix(rs: "RowSystem", sums):
     lap = np.empty(n)
 
     def laplacian(u):
-        wall_values(val, u, rs.walls, sums, rs.coef)
-        row_laplacian(lap, gam, cnt, u, rs.x2, rs.walls, val, sums, rs.kc, rs.coef, 1.0)
+        rl.wall_values(val, u, rs.walls, sums, rs.coef)
+        rl.row_laplacian(lap, gam, cnt, u, rs.x2, rs.walls, val, sums, rs.kc, rs.coef, 1.0)
         return lap.copy()
 
     c = laplacian(np.zeros(n))

@@ -59,14 +59,15 @@ import sys
 
 import numpy as np
 
-from .. import budget, slip
+from .. import budget, lazy, slip
 from ..errors import ParameterError
 from ..params import most_unusual
 from ..registry import Model, register_model
-from . import particle_loops as lk
 from . import particles
-from . import wcsph_loops as wk
-from .particle_loops import Fluid
+from .particle_data import Fluid
+
+lk = lazy.module("sphcore.schemes.particle_loops")
+wk = lazy.module("sphcore.schemes.wcsph_loops")
 
 
 WALL_FORCE_MARGIN = 0.9  # the fraction of leap-frog's limit the wall repulsion's time step takes

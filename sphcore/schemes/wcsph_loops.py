@@ -58,6 +58,7 @@ from __future__ import annotations
 import collections
 import math
 
+from .. import jit  # noqa: F401  (numba's cache folder first)
 import numba
 import numpy as np
 from numba import prange
