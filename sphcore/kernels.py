@@ -153,16 +153,29 @@ def make(name: str = "gaussian", dim: int = 2, support: float = 3.0):
     return cls(dim=dim, support=support)
 
 
-def _half_moment(fn, R, p):
-    """int_0^R y^p fn(y) dy by adaptive quadrature."""
-    from scipy import integrate
+#: the moments' quadrature in theta = arcsin(y/R): PANELS equal panels of [0, pi/2], GAUSS_NODES
+#: Gauss-Legendre nodes each (numpy's nodes and weights are exact to rounding at this order; at
+#: 48 or more nodes in one panel they are not, by 1e-15 - 1e-14)
+PANELS = 4
+GAUSS_NODES = 16
 
-    val, _ = integrate.quad(lambda y: y ** p * float(fn(y)), 0.0, R, epsabs=1e-15, epsrel=1e-13, limit=200)
-    return val
+
+def _half_moment(fn, R, p):
+    r"""int_0^R y^p fn(y) dy, with y = R sin(theta), dy = R cos(theta) d theta. The marginals hold
+    sqrt(R^2 - y^2) (2D: erf(a), a = sqrt(R^2 - y^2)), whose derivative is infinite at y = R; in
+    theta it is R cos(theta) and the integrand is smooth, so composite Gauss-Legendre is exact to
+    rounding (tests/test_kernels.py: the closed forms of the 2D moments to 4 ulps) in one vectorised
+    call of fn, where adaptive quadrature in y took 315 scalar calls a moment and fell short of it."""
+    x, w = np.polynomial.legendre.leggauss(GAUSS_NODES)
+    width = 0.5 * math.pi / PANELS
+    theta = ((np.arange(PANELS)[:, None] + 0.5 * (x + 1.0)) * width).ravel()
+    y = R * np.sin(theta)
+    terms = np.tile(0.5 * width * w, PANELS) * y ** p * np.asarray(fn(y), dtype=float) * (R * np.cos(theta))
+    return math.fsum(terms)
 
 
 def moments(kernel) -> Moments:
-    """M0, M1, C0..C3 and K2, K3 of `kernel`, by quadrature of its 1D marginals.
+    """M0, M1, C0..C3 and K2, K3 of `kernel`, by quadrature of its 1D marginals (`_half_moment`).
 
     Closed forms for the untruncated Gaussian: M0 = 2, M1 = 1/sqrt(pi), C0 = 1,
     C1 = 1/sqrt(pi), C2 = 1/2 (paper, after eq. 9).

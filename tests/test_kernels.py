@@ -39,10 +39,17 @@ def test_moments_match_untruncated_closed_forms_within_truncation(dim):
     assert m.M0 == pytest.approx(2.0, abs=1e-3)
 
 
-def test_moments_match_the_truncated_closed_forms():
-    m = kernels.moments(kernels.make(dim=2, support=R))
-    for name, value in truncated_2d_closed_forms(R).items():
-        assert getattr(m, name) == pytest.approx(value, rel=1e-12, abs=1e-14), name
+@pytest.mark.parametrize("support", [2.0, R, 5.0])
+def test_moments_match_the_truncated_closed_forms_to_rounding(support):
+    """To 1e-15 (about 4 ulps): adaptive quadrature in y, before the substitution y = R sin(theta)
+    of `kernels._half_moment`, missed M0 by 9e-16 at support 3 and C2 by 5e-14 at support 5 (the
+    marginal's square root at y = R)."""
+    m = kernels.moments(kernels.make(dim=2, support=support))
+    for name, value in truncated_2d_closed_forms(support).items():
+        assert getattr(m, name) == pytest.approx(value, rel=1e-15, abs=0.0), name
+
+
+def test_wider_supports_approach_the_untruncated_moments():
     # a wider support approaches the untruncated values
     m5 = kernels.moments(kernels.make(dim=2, support=5.0))
     assert abs(m5.M1 - 1 / math.sqrt(math.pi)) < 1e-9
