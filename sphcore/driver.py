@@ -139,7 +139,7 @@ def run(p: RunParams, progress=None) -> RunResult:
 
     def record():
         return recorder.make_record(problem.walls, problem.lap_idx, problem.x2.size, snapshot_steps(p, dt),
-                           window_steps(p, dt, max_steps))
+                                    window_steps(p, dt, max_steps))
 
     integrator = setup.integrator
     integrator.make(problem.copy(), constants, record())(0, 1)  # compile or load: outside the timing

@@ -168,8 +168,9 @@ def test_every_module_with_a_jitted_loop_imports_jit_before_numba():
 @pytest.mark.slow  # a subprocess that imports sphcore and runs
 def test_importing_sphcore_for_the_pipeline_and_its_products_imports_no_numba():
     """The registries name their loop modules by `sphcore.lazy`: Snakemake's plan and dry runs, a
-    figure, a table, a report and the quotes import no numba (0.2-0.6 s of every such process);
-    a run imports it, with its cache folder chosen first."""
+    figure, a table, a report and the quotes import no numba (its import and cache hooks were 0.24 s
+    of a dry run and 0.58 s of a figure's process in cProfile); a run imports it, with its cache
+    folder chosen first."""
     code = ("import sys\nimport sphcore\n"
             "from sphcore import pipeline, products, plots, quotes, io, selection, theory\n"
             "from sphcore.reports import claims, speed\n"

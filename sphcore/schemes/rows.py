@@ -24,8 +24,8 @@ wall rows at offset 0 (U0M, TAK, TAKR, TAKC, ADAMI) or ASM ghost rows mirroring
 fluid rows j < n_w with their offsets s_j. The strip length L1 drops out
 exactly (the periodic images fill the infinite lattice).
 
-Each lattice sum is factored (`rows_loops.lattice_sum`, where the jitted loops are): with d = delta reduced to
-[-dx/2, dx/2),
+Each lattice sum is factored (`rows_loops.lattice_sum`; the jitted loops are in `rows_loops`):
+with d = delta reduced to [-dx/2, dx/2),
 
 .. math::
 
@@ -125,7 +125,7 @@ class RowSystem:
     def laplacian(self, u, s, mu):
         lap = np.empty(self.n_rows)
         terms = rl.evaluate(lap, np.asarray(u, float), np.asarray(s, float), self.x2, self.walls, self.geometry,
-                         self.work(), self.kc, self.cm, self.coef, mu)
+                            self.work(), self.kc, self.cm, self.coef, mu)
         return lap, int(terms)
 
     def gershgorin(self) -> float:
@@ -143,7 +143,7 @@ class RowSystem:
         rl.pair_sums(sums, np.zeros(self.n_rows), probe, self.geometry, self.kc, self.cm)
         lap = np.empty(self.n_rows)
         rl.row_laplacian(lap, gam, cnt, u, self.x2, probe, np.full(wx2.size, self.coef[1] + self.coef[2]), sums,
-                      self.kc, self.coef, 1.0)
+                         self.kc, self.coef, 1.0)
         # fluid_part: 2 C (Gamma_sum - 1) over the renormalisation, exactly as the particle solver;
         # lap above holds C * (wall part with u = -1) / renorm since sf = 0 for uniform u
         renorm = self.coef[5]
@@ -182,7 +182,7 @@ class RowModel:
     def evaluate(self) -> None:
         rs = self.rs
         self.pairs += int(rl.evaluate(self.lap, self.u, self.s, self.x2, rs.walls, rs.geometry, self.work, rs.kc,
-                                   rs.cm, rs.coef, self.mu))
+                                      rs.cm, rs.coef, self.mu))
 
     def kick(self, dt_half: float) -> None:
         """u += dt/2 (mu <Lap u> - gradP)/rho."""
