@@ -23,13 +23,18 @@ def runs(tmp_path_factory):
             for h in (1 / 10, 1 / 20):
                 p = RunParams(scheme="eulerian", extension=ext, h=h, hdx=4, integrator=integ, gradp=-3.0, mu=0.9)
                 path = folder / f"{ext}_{integ}_{round(1 / h)}.nc"
-                io.write(sphcore.run(p), path)
-                out.append(io.read(path))
+                out.append(io.write(sphcore.run(p), path))
     return out
 
 
+def speed_table(paths):
+    """The speed report's table of the run files `paths`, read as its product reads them."""
+    runs = io.scalars(paths)
+    return speed.speed_vs_error_table(runs, speed.final_profiles(runs))
+
+
 def test_speed_vs_error_table_has_every_run_and_the_distance_to_steady(runs):
-    table = speed.speed_vs_error_table(runs)
+    table = speed_table(runs)
     assert len(table) == len(runs) == 12
     assert not table[["wall_time_s", "build_time_s", "peak_memory_mb", "err_max", "slip_err"]].isna().any().any()
     steady = table[table.integrator == "steady"]
@@ -59,12 +64,13 @@ def test_the_stationary_error_of_takr_is_the_kernel_floor(tmp_path):
 
     m = kernels.moments(kernels.make())
     gradp, mu = -3.0, 0.9
-    runs = []
+    paths = []
     for integ in ("steady", "euler"):
         p = RunParams(scheme="eulerian", extension="TAKR", h=1 / 20, hdx=20, integrator=integ, gradp=gradp, mu=mu)
-        runs.append(io.read(io.write(sphcore.run(p), tmp_path / f"{integ}.nc")))
+        paths.append(io.write(sphcore.run(p), tmp_path / f"{integ}.nc"))
+    runs = [io.read(path) for path in paths]
     floor = abs(1 / (2 * m.K2) - 1) * -gradp / (8 * mu)
-    table = speed.speed_vs_error_table(runs).set_index("integrator")
+    table = speed_table(paths).set_index("integrator")
     assert table.loc["steady", "err_max"] == pytest.approx(floor, rel=0.02)
     assert table.loc["euler", "state"] == "first_step" and table.loc["euler", "err_max"] < 0.01 * floor
     walls = convergence.map_table(runs[:1]).iloc[0]
@@ -210,8 +216,9 @@ def test_speed_vs_error_averages_the_seeds_of_a_run_off_the_lattice(tmp_path):
     for seed in (0, 1, 2):
         p = RunParams(scheme="lagrangian", extension="ASM", h=1 / 10, hdx=2, L1=0.2, jitter=0.2, seed=seed,
                       t_max=0.05, tol=1e-12, gradp=-3.0, mu=0.9)
-        runs.append(io.read(io.write(sphcore.run(p), tmp_path / f"s{seed}.nc")))
-    table = speed.speed_vs_error_table(runs)
+        runs.append(io.write(sphcore.run(p), tmp_path / f"s{seed}.nc"))
+    table = speed_table(runs)
+    runs = [io.read(path) for path in runs]
     assert len(table) == 1 and table.seeds.iloc[0] == 3 and table.jitter.iloc[0] == 0.2
     assert table.slip_err.iloc[0] == pytest.approx(np.mean([abs(float(r["slip"])) for r in runs]))
     assert table.slip_err_std.iloc[0] == pytest.approx(np.std([abs(float(r["slip"])) for r in runs], ddof=1))

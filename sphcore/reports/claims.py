@@ -179,17 +179,19 @@ def ratios_table(table: pd.DataFrame) -> pd.DataFrame:
                     ref = ref_all[(ref_all.extension == ext) & np.isclose(ref_all.h, h, rtol=1e-9)]
                     if ref.empty or lag.empty:
                         continue
+                    reference_row = ref.iloc[0]
+                    drift = float(np.mean(lag["drift"])) if "drift" in lag else math.nan
+                    L1, h_label = float(lag.L1.iloc[0]), selection.fraction_label(h)
                     for e in ESTIMATORS:
                         values = lag[e].to_numpy(float)
-                        reference = float(ref[e].iloc[0])
+                        reference = float(reference_row[e])
                         if np.isnan(values).any() or not math.isfinite(reference) or reference == 0.0:
                             continue
                         mean, low, high = _interval(values)
-                        drift = float(np.mean(lag["drift"])) if "drift" in lag else math.nan
                         rows.append({"candidate": name, "label": cand.label, "group": cand.group,
                                      "estimator": e, "state": cand.state, "extension": ext,
-                                     "lagrangian_extension": lag_ext, "h": h, "h_label": selection.fraction_label(h),
-                                     "L1": float(lag.L1.iloc[0]), "seeds": int(values.size),
+                                     "lagrangian_extension": lag_ext, "h": h, "h_label": h_label,
+                                     "L1": L1, "seeds": int(values.size),
                                      "slip_lagrangian": mean, "slip_reference": reference,
                                      "ratio": mean / reference, "ratio_low": low / reference,
                                      "ratio_high": high / reference,
