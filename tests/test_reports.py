@@ -29,8 +29,7 @@ def runs(tmp_path_factory):
 
 def speed_table(paths):
     """The speed report's table of the run files `paths`, read as its product reads them."""
-    runs = io.scalars(paths)
-    return speed.speed_vs_error_table(runs, speed.final_profiles(runs))
+    return speed.speed_vs_error_table(io.scalars(paths))
 
 
 def test_speed_vs_error_table_has_every_run_and_the_distance_to_steady(runs):

@@ -8,12 +8,11 @@
 - `convergence`: slip and error over the (h, h/dx) plane, with fitted orders;
 - `singular`: the continuous TAK next to the wall (eq. 13's 1/d_a law).
 
-Each takes opened run Datasets (`sphcore.io.read`) or, where it reads no profile
-but a few, the runs' scalars along ``run`` (`sphcore.selection.load_runs`: the
-speed report, which reads the final profiles of only the runs it compares with a
-steady solve, and the claims), so it is testable on small runs; a report's
-``make(paths, outputs, options)`` writes its files for the pipeline
-(`sphcore.products`).
+Each takes opened run Datasets (`sphcore.io.read`) or the runs' scalars along
+``run`` (`sphcore.selection.load_runs`: the claims, and the speed report, which
+reads the final profiles of only the runs it compares with a steady solve), so
+it is testable on small runs; a report's ``make(paths, outputs, options)``
+writes its files for the pipeline (`sphcore.products`).
 """
 from __future__ import annotations
 

@@ -27,21 +27,21 @@ from . import KEY
 CONFIG = KEY + ("model", "jitter")
 
 
-def speed_vs_error_table(runs, finals: dict) -> pd.DataFrame:
+def speed_vs_error_table(runs) -> pd.DataFrame:
     """One row per configuration (scheme, extension, h, hdx, integrator, model, jitter): the state
     of its final measurement, the solve's wall time, the build time (operator assembly, lattices)
     and their sum, the peak memory of the process that ran it, the error max|u - u*| at the final
     state and the slip error |slip| (off the lattice: the time mean over its window), as means over
     the seeds with their standard deviations. `runs`: the run files' scalars along ``run``
-    (`sphcore.selection.load_runs`); `finals`: {run file path: u at its final state} of the runs
-    that have a steady run of their (scheme, extension, h, hdx) (:func:`final_profiles`).
+    (`sphcore.selection.load_runs`); of them, only the runs that have a steady run of their
+    (scheme, extension, h, hdx) are read for their final profile (:func:`final_profiles`).
 
     err_stationary is the err_max of the steady-integrator run with the same (scheme, extension,
     h, hdx), the stationary error the run approaches, and dist_steady is max|u - u_steady| against
     it (NaN without a steady run, e.g. 2D). ``pareto`` is 1 on the front of its scheme and state
     (:func:`pareto_front` of total_time_s and err_max); runs after one step are on none.
     """
-    runs = pd.DataFrame({"scheme": runs["scheme"].values, "extension": runs["extension"].values,
+    rows = pd.DataFrame({"scheme": runs["scheme"].values, "extension": runs["extension"].values,
                          "h": runs["h"].values.astype(float), "hdx": runs["hdx_used"].values.astype(float),
                          "integrator": runs["integrator"].values,
                          "hdx_requested": runs["hdx_requested"].values.astype(float), "model": runs["model"].values,
@@ -51,16 +51,18 @@ def speed_vs_error_table(runs, finals: dict) -> pd.DataFrame:
                             ("wall_time_s", "build_time_s", "peak_memory_mb", "err_max")},
                          "slip_err": np.abs(runs["slip"].values.astype(float)),  # off the lattice: a window's mean
                          "path": runs["path"].values})
-    steady = {tuple(r[k] for k in KEY[:4]): r for _, r in runs.iterrows() if r["integrator"] == "steady"}
+    configs = [tuple(r[k] for k in KEY[:4]) for _, r in rows.iterrows()]
+    steady = {c: r for c, (_, r) in zip(configs, rows.iterrows()) if r["integrator"] == "steady"}
+    finals = final_profiles(runs.isel(run=[i for i, c in enumerate(configs) if c in steady]))
 
-    def against_steady(r):
-        s = steady.get(tuple(r[c] for c in KEY[:4]))
+    def against_steady(config, r):
+        s = steady.get(config)
         if s is None or len(finals[s["path"]]) != len(finals[r["path"]]):
             return math.nan, math.nan
         return float(s["err_max"]), float(np.max(np.abs(finals[r["path"]] - finals[s["path"]])))
 
-    runs[["err_stationary", "dist_steady"]] = [against_steady(r) for _, r in runs.iterrows()]
-    grouped = runs.drop(columns="path").groupby(list(CONFIG), sort=False)
+    rows[["err_stationary", "dist_steady"]] = [against_steady(c, r) for c, (_, r) in zip(configs, rows.iterrows())]
+    grouped = rows.drop(columns="path").groupby(list(CONFIG), sort=False)
     table = grouped.agg(hdx_requested=("hdx_requested", "first"), stop_reason=("stop_reason", "first"),
                         state=("state", "first"), seeds=("steps", "size"), steps=("steps", "mean"),
                         wall_time_s=("wall_time_s", "mean"), build_time_s=("build_time_s", "mean"),
@@ -169,15 +171,11 @@ def plot_speed_vs_error(table: pd.DataFrame):
 
 
 def final_profiles(runs) -> dict:
-    """{run file path: u at the run's final state} of the runs of `runs` (`selection.load_runs`)
-    that share (scheme, extension, h, hdx) with a steady run: the profiles dist_steady compares
-    (:func:`speed_vs_error_table`), read from those files alone (`sphcore.io.profiles`)."""
-    keys = list(zip(*(runs[k].values for k in ("scheme", "extension", "h", "hdx_used"))))
-    steady = {k for k, integ in zip(keys, runs["integrator"].values) if integ == "steady"}
-    picked = [i for i, k in enumerate(keys) if k in steady]
+    """{run file path: u at the run's final state} of the runs `runs` (a selection of
+    `selection.load_runs`, possibly empty), read from those files alone (`sphcore.io.profiles`)."""
     finals = {}
-    if picked:
-        for group in io.profiles(runs.isel(run=picked)).values():
+    if runs.sizes["run"]:
+        for group in io.profiles(runs).values():
             snapshots = np.count_nonzero(np.isfinite(group["t"].values), axis=1)  # NaN pads the shorter runs
             for path, u, n in zip(group["path"].values, group["u"].values, snapshots):
                 finals[path] = u[n - 1]
@@ -185,8 +183,7 @@ def final_profiles(runs) -> dict:
 
 
 def make(paths, outputs, options) -> None:
-    runs = selection.load_runs(paths)
-    table = speed_vs_error_table(runs, final_profiles(runs))
+    table = speed_vs_error_table(selection.load_runs(paths))
     writing.write_table(table, outputs["csv"], outputs["md"], "Speed against error, one row per configuration "
                         "(off the lattice: the mean over seeds)",
                         note="state: " + "; ".join(f"{k}, {v}" for k, v in selection.STATES.items())
