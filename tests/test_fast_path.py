@@ -10,7 +10,7 @@ import numba
 import numpy as np
 import pytest
 
-from sphcore import RunParams, extensions, integrators, kernels, scenes, slip
+from sphcore import RunParams, extensions, integrators, kernels, scenes, scratch, slip
 from sphcore.schemes import particle_loops as lk
 from sphcore.schemes import particles as lg
 from sphcore.schemes import wcsph
@@ -45,6 +45,39 @@ def by_id(model, values):
 def wall_slip(model, scene):
     u = model.layers()[0]
     return 0.5 * sum(slip.apply(f, u) - ub for f, ub in zip(model.walls, (scene.u_bottom, scene.u_top)))
+
+
+@numba.njit
+def _two_scratch_rows(n):
+    """sum_j (j - 2 j) over two scratch rows written one after the other, both then released."""
+    a, b = scratch.allocate(n), scratch.allocate(n)
+    row_a, row_b = numba.carray(a, n), numba.carray(b, n)
+    for j in range(n):
+        row_a[j] = j
+    for j in range(n):
+        row_b[j] = -2.0 * j
+    total = 0.0
+    for j in range(n):
+        total += row_a[j] + row_b[j]
+    scratch.release(a)
+    scratch.release(b)
+    return total
+
+
+def test_scratch_rows_are_distinct_and_each_is_freed():
+    """Two rows of `sphcore.scratch` hold their own values (one overlapping the other would sum
+    to another number), and every row allocated is freed (numba's allocation counters)."""
+    from numba.core.runtime import _nrt_python, rtsys
+
+    _two_scratch_rows(1)  # compiled outside the count
+    _nrt_python.memsys_enable_stats()
+    try:
+        before = rtsys.get_allocation_stats()
+        assert [_two_scratch_rows(n) for n in (1, 7, 1000)] == [-n * (n - 1) / 2 for n in (1, 7, 1000)]
+        after = rtsys.get_allocation_stats()
+    finally:
+        _nrt_python.memsys_disable_stats()
+    assert (after.alloc - before.alloc, after.free - before.free) == (6, 6)
 
 
 def test_exp_neg_is_within_one_ulp():

@@ -63,6 +63,7 @@ import numba
 import numpy as np
 from numba import prange
 
+from .. import scratch
 from . import particle_loops as lk
 from .particle_loops import FAST
 
@@ -125,18 +126,22 @@ def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks,
     from 1/rho (inv[0]): fewer loads in the loop that bounds the step.
 
     The span loop writes the sources' side of a span's five pair terms (the first four negated)
-    to five arrays of its own (t), and five loops of one stream each then add them to the
-    sources' rows of buf. LLVM vectorises a span loop
-    behind run-time checks that the arrays it writes overlap none that it reads; with the five
-    rows of buf written in it (read, add, write back) those checks were about 50 per span of some
-    20 slots and cost more than the span's arithmetic (docs/benchmarks.md)."""
+    to five scratch rows (t), and five loops of one stream each then add them to the sources'
+    rows of buf. LLVM vectorises a span loop behind run-time checks that the arrays it writes
+    overlap none that it reads: with the five rows of buf written in it (read, add, write back)
+    those checks were about 50 per span of some 20 slots and cost more than the span's
+    arithmetic, and with rows from ``np.empty`` they were still 50; rows of `sphcore.scratch`
+    need none (docs/benchmarks.md)."""
     buf[:, blocks.part[c, 0]:blocks.end[c]] = 0.0
     longest = 0
     for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
         for o in range(span.shape[1]):
             longest = max(longest, span[a, o, 1] - span[a, o, 0])
-    t_pu, t_pv, t_su, t_sv, t_c = np.empty(longest), np.empty(longest), np.empty(longest), np.empty(longest), \
-        np.empty(longest)
+    rows = (scratch.allocate(longest), scratch.allocate(longest), scratch.allocate(longest),
+            scratch.allocate(longest), scratch.allocate(longest))
+    t_pu, t_pv, t_su, t_sv, t_c = (numba.carray(rows[0], longest), numba.carray(rows[1], longest),
+                                   numba.carray(rows[2], longest), numba.carray(rows[3], longest),
+                                   numba.carray(rows[4], longest))
     for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
         xa, ya, ua, va, ra = x1[a], x2[a], u[a], v[a], rho[a]
         pa = c2 * (ra - rho0) + p_bg
@@ -193,6 +198,8 @@ def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks,
         buf[SU, own] += su
         buf[SV, own] += sv
         buf[CONT, own] += cont
+    for row in rows:
+        scratch.release(row)
 
 
 @numba.njit(parallel=True, cache=True)
