@@ -165,6 +165,46 @@ def test_the_previous_step_hands_sphcore_s_loops_only_sphcore_s_types(model):
 
 
 @pytest.mark.parametrize("ext", ["U0M", "ASM"])
+def test_padded_spans_are_whole_vectors_of_zeros_past_their_sources_and_change_no_rate(ext, monkeypatch):
+    """The wcsph half table's padded spans (particle_loops module doc): each a multiple of LANES
+    slots (short only where the fluid ends), e = e m_ab = 0 on every slot past its sources, its
+    buffer entries inside its own block's part (no write into another block's), and the rates
+    those of the same model with unpadded spans, to rounding."""
+    fast, _, dt, _ = models("wcsph", ext, h=1 / 15, L1=0.5, jitter=0.3, regulariser=0.01)
+    monkeypatch.setattr(lk, "LANES", 1)
+    plain = models("wcsph", ext, h=1 / 15, L1=0.5, jitter=0.3, regulariser=0.01)[0]
+    for m in (fast, plain):
+        m.kick(0.5 * dt)
+        m.drift(dt)
+        m.evaluate()
+    nb, n = fast.neighbours, fast.lat.n_particles
+    assert nb.lanes == 8 and plain.neighbours.lanes == 1
+    span, offs, blocks = nb.ff.span, nb.ff.offs, nb.blocks
+    first, end, bbase, live = span[..., 0], span[..., 1], span[..., 2], span[..., 4]
+    assert np.all(((end - first) % 8 == 0) | (end == n)) and np.all((first <= live) & (live <= end))
+    assert np.any(live < end)  # the padding is there to test
+    slot = offs[:-1, None] + np.concatenate([np.zeros((n, 1), int), np.cumsum(end - first, axis=1)[:, :-1]], axis=1)
+    past = np.concatenate([np.arange(s + l, s + e) for s, l, e in zip(slot.ravel(), (live - first).ravel(),
+                                                                        (end - first).ravel())])
+    assert past.size and not np.any(nb.ff.w[past]) and not np.any(nb.ff.wv[past])
+    block = np.searchsorted(blocks.colstart, np.arange(n), side="right") - 1
+    part_end = (blocks.part + np.diff(np.append(blocks.part.ravel(), blocks.end[-1])).reshape(blocks.part.shape))
+    written = end > first
+    assert np.all((bbase >= blocks.part[block]) & (bbase + end - first <= part_end[block]) | ~written)
+    assert nb.pairs == plain.neighbours.pairs
+    # a padding whose sources sit within the cutoff (here at the target itself) is still beyond it
+    k = offs[0]
+    grid = fast.lat.grid
+    one = np.array([[0, 8, 0, span[0, 0, 3], 3]])
+    sx = np.full(8, fast.fluid.x1[0] - grid.vshift[one[0, 3]]), np.full(8, fast.fluid.x2[0])
+    lk.target_r2(nb.ff.w, k, one, *sx, fast.fluid.x1[0], fast.fluid.x2[0], grid, 3, 4)
+    assert np.all(nb.ff.w[k:k + 3] == 0.0) and np.all(nb.ff.w[k + 3:k + 8] == grid.reach ** 2)
+    for rate, rate_plain in zip(fast.rates, plain.rates):
+        a, b = by_id(fast, rate), by_id(plain, rate_plain)
+        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+
+
+@pytest.mark.parametrize("ext", ["U0M", "ASM"])
 def test_a_reused_list_gives_what_a_rebuilt_one_gives(ext):
     """After drifts within the skin the list is not rebuilt; the tables it gives are those of a
     list built at the new positions (same pairs, same Laplacian to rounding)."""

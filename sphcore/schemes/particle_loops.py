@@ -38,13 +38,22 @@ periodic shift of each span stays valid; a rebuild wraps it into [0, P).
 - `Table` of fluid <- fluid, the half table: each unordered pair once, at its owner a,
   the particle whose spans see b in a virtual column o > 0, or in its own column
   (o = 0) after it (b > a). Target a's K1 + 1 spans span[a, o] = (first, end, bbase,
-  virtual column + K1), o = 0..K1. So e_ab and m_ab are computed once per pair. Its cnt
+  virtual column + K1, live), o = 0..K1. So e_ab and m_ab are computed once per pair. Its cnt
   is per block (below): cnt[c] = the pairs block c's particles own within the cutoff.
+- Padded spans (the wcsph model's half table, `particles.Neighbours` lanes): the sources
+  within reach are first .. live - 1, and the span runs on to `end`, a multiple of LANES
+  slots (short of it only where the fluid arrays end), whose slots past `live` hold e = 0.
+  A vector loop over a span is then whole vectors, with no scalar remainder (the spans are
+  ~20 sources: the remainder was a third of the wcsph pair loop's time, docs/benchmarks.md).
+  The padding's sources are whichever particles follow in memory, of this column or the
+  next: they add 0 times finite values, nothing, to the target's sums and to buffer entries
+  of the same block or of its part's padding. Unpadded, live = end.
 - `Blocks`: the half table's consumers, one per cell column c (prange over columns).
   Block c walks its particles a in order and adds each pair's term to a and, with the
   opposite sign, to b, into buffer parts of its own: part o of block c holds the
   particles of the column c + o (buffer index part[c, o] + b - colstart[col], i.e.
-  bbase + j for the j-th source of a span). A particle's sum is then the sum of its
+  bbase + j for the j-th source of a span; each part ends in LANES entries of padding, which
+  the padded spans' last slots write into). A particle's sum is then the sum of its
   entries in part o of block c - o, o = 0..K1 (`part_sum`), in that order. Every
   prange iteration writes only its own block or its own particle, and the order of
   every sum is fixed by the cells, so results are bitwise identical at any thread count.
@@ -127,6 +136,8 @@ ROUND_BITS = 0x4338000000000000
 #: values only past support R = 9.9
 EXP_MIN = -100.0
 FAST = {"reassoc", "contract"}  # vector reductions and FMA; no nnan/ninf: NaN still propagates
+#: the slots of a padded span (module doc) are a multiple of this: a vector of float64 with AVX-512
+LANES = 8
 
 
 @numba.njit(fastmath=FAST, cache=True)
@@ -235,18 +246,27 @@ def trimmed(first, end, shift, xa, ya, sx1, sx2, reach):
 
 
 # -- the Verlet list -------------------------------------------------------------
-def make_blocks(fstart: np.ndarray, grid: Grid) -> Blocks:
-    """The blocks of the half table over the fluid sorted by cell (start: its cell index)."""
+def make_blocks(fstart: np.ndarray, grid: Grid, lanes: int = 1) -> Blocks:
+    """The blocks of the half table over the fluid sorted by cell (start: its cell index); with
+    spans padded to `lanes` slots, each part ends in `lanes` entries of padding (module doc)."""
     nc1, K1 = grid.nc1, grid.K1
     colstart = fstart[np.arange(nc1 + 1) * grid.nc2]
     size = np.diff(colstart)
     o = np.arange(K1 + 1)
-    lengths = size[(np.arange(nc1)[:, None] + o) % nc1]  # part o of block c: column c + o
+    pad = lanes if lanes > 1 else 0
+    lengths = size[(np.arange(nc1)[:, None] + o) % nc1] + pad  # part o of block c: column c + o
     ends = np.cumsum(lengths.ravel()).reshape(nc1, K1 + 1)
     part = ends - lengths
     col = np.repeat(np.arange(nc1), size)
     home = part[(col[:, None] - o) % nc1, o] + (np.arange(col.size) - colstart[col])[:, None]
     return Blocks(colstart, part, ends[:, -1].copy(), home)
+
+
+@numba.njit(cache=True)
+def padded(first, live, lanes, n):
+    """The end of a span of the sources first .. live - 1 padded to a multiple of `lanes` slots,
+    short of it where the n sources end."""
+    return first + min(-(-(live - first) // lanes) * lanes, n - first)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -274,10 +294,11 @@ def spans(offs, span, tx1, tx2, sx1, sx2, start, grid):
 
 
 @numba.njit(parallel=True, cache=True)
-def half_spans(offs, span, x1, x2, start, grid, blocks):
-    """span[a, o] = (first, end, bbase, v + K1) of the pairs a owns in virtual column v = c1 + o,
-    o = 0..K1 (in its own column only the sources after a), bbase + j the buffer index of the
-    j-th (`Blocks`); offs[a] .. offs[a+1] their slots; returns the table length."""
+def half_spans(offs, span, x1, x2, start, grid, blocks, lanes):
+    """span[a, o] = (first, end, bbase, v + K1, live) of the pairs a owns in virtual column
+    v = c1 + o, o = 0..K1 (in its own column only the sources after a): its sources within
+    reach are first .. live - 1, padded to `end` (`padded`), bbase + j the buffer index of
+    the j-th (`Blocks`); offs[a] .. offs[a+1] their slots; returns the table length."""
     n = x1.shape[0]
     K1 = grid.K1
     for a in prange(n):
@@ -289,11 +310,13 @@ def half_spans(offs, span, x1, x2, start, grid, blocks):
             if o == 0:
                 first = max(first, a + 1)
                 end = max(end, first)
-            first, end = trimmed(first, end, grid.vshift[c1 + o + K1], xa, ya, x1, x2, grid.reach)
+            first, live = trimmed(first, end, grid.vshift[c1 + o + K1], xa, ya, x1, x2, grid.reach)
+            end = padded(first, live, lanes, n)
             span[a, o, 0] = first
             span[a, o, 1] = end
             span[a, o, 2] = blocks.part[c1, o] + first - blocks.colstart[grid.vcol[c1 + o + K1]]
             span[a, o, 3] = c1 + o + K1
+            span[a, o, 4] = live
             m += end - first
         offs[a + 1] = m
     offs[0] = 0
@@ -330,17 +353,21 @@ def displacement_bound(x1, x2, x1_ref, x2_ref, mirror):
 # cutoff over the long range) and is written inside the loop over the spans (called as a
 # function of its own per span it took 4 times as long: docs/benchmarks.md).
 @numba.njit(fastmath=FAST, cache=True)
-def target_r2(w, k, spans, sx1, sx2, xa, ya, grid, v):
+def target_r2(w, k, spans, sx1, sx2, xa, ya, grid, v, live):
     """w = |x_b - x_a|^2 from slot k over one target's spans (rows of `spans`, their entry v the
-    virtual column + K1; x1 of the sources shifted by the column's periodic shift)."""
+    virtual column + K1, their entry live the end of the sources within reach: 1, the span's end,
+    for a full table; x1 of the sources shifted by the column's periodic shift); in the padding
+    past it (module doc) reach^2, beyond the cutoff."""
+    far = grid.reach * grid.reach
     for o in range(spans.shape[0]):
         first, end = spans[o, 0], spans[o, 1]
         out, xs, ys = w[k:k + end - first], sx1[first:end], sx2[first:end]
         shift = grid.vshift[spans[o, v]]
+        m = spans[o, live] - first
         for j in range(end - first):
             d1 = xs[j] + shift - xa
             d2 = ys[j] - ya
-            out[j] = d1 * d1 + d2 * d2
+            out[j] = d1 * d1 + d2 * d2 if j < m else far
         k += end - first
 
 
@@ -386,7 +413,7 @@ def kernel_table(w, wv, gsum, cnt, offs, span, targets, tx1, tx2, sx1, sx2, grid
     within the cutoff (a source at the target's own position included)."""
     for t in prange(targets.shape[0]):
         i = targets[t]
-        target_r2(w, offs[i], span[i], sx1, sx2, tx1[i], tx2[i], grid, 2)
+        target_r2(w, offs[i], span[i], sx1, sx2, tx1[i], tx2[i], grid, 2, 1)
         gsum[i], cnt[i] = weights(w[offs[i]:offs[i + 1]], wv[offs[i]:offs[i + 1]], kc, reg_h2, separate)
 
 
@@ -423,7 +450,7 @@ def block_table(c, w, wv, cnt, offs, span, x1, x2, grid, blocks, kc, reg_h2, sep
     (`weights`), cnt[c] = the pairs the block's particles own within the cutoff."""
     a0, a1 = blocks.colstart[c], blocks.colstart[c + 1]
     for a in range(a0, a1):
-        target_r2(w, offs[a], span[a], x1, x2, x1[a], x2[a], grid, 3)
+        target_r2(w, offs[a], span[a], x1, x2, x1[a], x2[a], grid, 3, 4)
     cnt[c] = weights(w[offs[a0]:offs[a1]], wv[offs[a0]:offs[a1]], kc, reg_h2, separate)[1]
 
 

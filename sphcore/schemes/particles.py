@@ -200,7 +200,11 @@ class Neighbours:
     (wall points <- fluid, the kernel alone: ADAMI's Shepard weights, or with `shepard` always).
     With `kernel_alone` (the wcsph model) ff and fw also keep e alone in w beside e m_ab in wv;
     with `kernel_sums` ff.gsum holds Gamma's sums 1 + sum_b e_ab (TAKR's renormalisation by
-    default; 0 where not needed).
+    default; 0 where not needed). With `lanes` > 1 every span of ff is padded to a multiple of
+    `lanes` slots (`particle_loops`, padded spans): the wcsph model's pair loop then runs whole
+    vectors. The particles model's loops over ff hold a sum, which LLVM unrolls four vectors
+    deep, so padding would only add slots to them; the wall tables' loops gain nothing from it
+    (docs/benchmarks.md).
 
     `refresh` takes any positions: it rebuilds the list (sorting the particles by cell) and
     tabulates; `follow`, after a drift, rebuilds only when a pair distance may have changed by
@@ -209,7 +213,7 @@ class Neighbours:
     (`particle_loops`' CACHE_NOTE)."""
 
     def __init__(self, lat: Lattice, n_walls: int, shepard: bool | None = None, kernel_alone: bool = False,
-                 kernel_sums: bool | None = None):
+                 kernel_sums: bool | None = None, lanes: int = 1):
         self.lat = lat
         self.shepard = bool(lat.coef[2]) if shepard is None else shepard
         self.kernel_sums = bool(lat.coef[5]) if kernel_sums is None else kernel_sums
@@ -218,7 +222,8 @@ class Neighbours:
         self.fstart = np.zeros(cells, np.int64)
         self.wstart = lat.wstart.copy()
         self.val = np.zeros(n_walls)
-        self.ff = _table(n, (K1 + 1, 4), self.separate, counts=lat.grid.nc1)
+        self.lanes = lanes
+        self.ff = _table(n, (K1 + 1, 5), self.separate, counts=lat.grid.nc1)
         self.fw = _table(n, (2 * K1 + 1, 3), self.separate)
         self.ws = _table(n_walls if self.shepard else 0, (2 * K1 + 1, 3), False)
         self.blocks = None
@@ -253,11 +258,11 @@ class Neighbours:
         if lat.ghosts:
             lk.build_ghosts(walls, fluid, lat.layout)
             lk.sort_walls(walls, grid, self.wstart)
-        self.blocks = lk.make_blocks(self.fstart, grid)
+        self.blocks = lk.make_blocks(self.fstart, grid, self.lanes)
         if self.ubuf.size < self.blocks.end[-1]:
             self.buf, self.ubuf = np.empty(self.blocks.end[-1]), np.empty(self.blocks.end[-1])
         self.ff = self._grown(self.ff, lk.half_spans(self.ff.offs, self.ff.span, fluid.x1, fluid.x2, self.fstart,
-                                                     grid, self.blocks))
+                                                     grid, self.blocks, self.lanes))
         self.fw = self._grown(self.fw, lk.spans(self.fw.offs, self.fw.span, fluid.x1, fluid.x2, walls.x1, walls.x2,
                                                 self.wstart, grid))
         if self.shepard:

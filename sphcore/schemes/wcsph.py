@@ -123,7 +123,7 @@ class WCSPHModel:
         self.wall_points = lat.copy_walls()
         n_walls = self.wall_points.x1.size
         self.neighbours = particles.Neighbours(lat, n_walls, shepard=True, kernel_alone=True,
-                                               kernel_sums=self.summation or bool(lat.coef[5]))
+                                               kernel_sums=self.summation or bool(lat.coef[5]), lanes=lk.LANES)
         self.moved = True  # positions the Verlet list knows nothing of: rebuild it
         self.drifted = False  # drifted since the last tabulation
         V, h = lat.dx ** 2, p.h
