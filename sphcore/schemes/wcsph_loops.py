@@ -110,13 +110,6 @@ def wall_states(pw, rhow, valu, valv, walls, fx1, u, v, rho, p, ws, grid, wc):
 PU, PV, SU, SV, CONT = range(5)
 
 
-@numba.njit(fastmath=FAST, cache=True)
-def add(row, t):
-    """row += t[:row.size]: the sources' side of a span's pair terms (`block_rates`)."""
-    for j in range(row.shape[0]):
-        row[j] += t[j]
-
-
 @numba.njit(fastmath=FAST, error_model="numpy", cache=True)
 def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks, c2, rho0, p_bg):
     """Block c's parts of the fluid pairs' sums from the half table ff (w = e, wv = e m_ab), in the
@@ -125,23 +118,22 @@ def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks,
     last). The pressures p = c2 (rho - rho0) + p_bg are computed here from the densities, 1/rho^2
     from 1/rho (inv[0]): fewer loads in the loop that bounds the step.
 
-    The span loop writes the sources' side of a span's five pair terms (the first four negated)
-    to five scratch rows (t), and five loops of one stream each then add them to the sources'
-    rows of buf. LLVM vectorises a span loop behind run-time checks that the arrays it writes
-    overlap none that it reads: with the five rows of buf written in it (read, add, write back)
-    those checks were about 50 per span of some 20 slots and cost more than the span's
-    arithmetic, and with rows from ``np.empty`` they were still 50; rows of `sphcore.scratch`
-    need none (docs/benchmarks.md)."""
-    buf[:, blocks.part[c, 0]:blocks.end[c]] = 0.0
-    longest = 0
-    for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
-        for o in range(span.shape[1]):
-            longest = max(longest, span[a, o, 1] - span[a, o, 0])
-    rows = (scratch.allocate(longest), scratch.allocate(longest), scratch.allocate(longest),
-            scratch.allocate(longest), scratch.allocate(longest))
-    t_pu, t_pv, t_su, t_sv, t_c = (numba.carray(rows[0], longest), numba.carray(rows[1], longest),
-                                   numba.carray(rows[2], longest), numba.carray(rows[3], longest),
-                                   numba.carray(rows[4], longest))
+    The block's parts are summed in five rows of `sphcore.scratch` (one per term), and copied
+    into buf at the end: the span loop then adds the sources' side of a span's five pair terms
+    (the first four negated) straight into them. LLVM vectorises a span loop behind run-time
+    checks that the arrays it writes overlap none that it reads: with the five rows of buf
+    written in it those checks were about 50 per span of some 20 slots and cost more than the
+    span's arithmetic (also with rows from ``np.empty``, whose origin LLVM cannot trace); rows
+    of `sphcore.scratch` alias nothing, so it needs none. Every entry of buf gets the same
+    additions in the same order as when the loop added into buf itself (docs/benchmarks.md)."""
+    base, size = blocks.part[c, 0], blocks.end[c] - blocks.part[c, 0]
+    rows = (scratch.allocate(size), scratch.allocate(size), scratch.allocate(size), scratch.allocate(size),
+            scratch.allocate(size))
+    s_pu, s_pv, s_su, s_sv, s_c = (numba.carray(rows[0], size), numba.carray(rows[1], size),
+                                   numba.carray(rows[2], size), numba.carray(rows[3], size),
+                                   numba.carray(rows[4], size))
+    for row in (s_pu, s_pv, s_su, s_sv, s_c):
+        row[:] = 0.0
     for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
         xa, ya, ua, va, ra = x1[a], x2[a], u[a], v[a], rho[a]
         pa = c2 * (ra - rho0) + p_bg
@@ -154,12 +146,14 @@ def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks,
         cont = 0.0
         k = offs[a]
         for o in range(span.shape[1]):
-            first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
+            first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2] - base
             m = end - first
             dx = grid.vshift[span[a, o, 3]] - xa  # d1 = x1_b + shift - x1_a
             xs, ys, us, vs, rs, i1 = (x1[first:end], x2[first:end], u[first:end], v[first:end], rho[first:end],
                                       inv[0, first:end])
             es, evs = w[k:k + m], wv[k:k + m]
+            t_pu, t_pv, t_su, t_sv, t_c = (s_pu[bb:bb + m], s_pv[bb:bb + m], s_su[bb:bb + m], s_sv[bb:bb + m],
+                                           s_c[bb:bb + m])
             for j in range(m):
                 e = es[j]
                 d1 = xs[j] + dx
@@ -181,23 +175,20 @@ def block_rates(buf, c, x1, x2, u, v, rho, inv, w, wv, offs, span, grid, blocks,
                 su += tsu
                 sv += tsv
                 cont += tc
-                t_pu[j] = -tpu
-                t_pv[j] = -tpv
-                t_su[j] = -tsu
-                t_sv[j] = -tsv
-                t_c[j] = tc
-            add(buf[PU, bb:bb + m], t_pu)
-            add(buf[PV, bb:bb + m], t_pv)
-            add(buf[SU, bb:bb + m], t_su)
-            add(buf[SV, bb:bb + m], t_sv)
-            add(buf[CONT, bb:bb + m], t_c)
+                t_pu[j] -= tpu
+                t_pv[j] -= tpv
+                t_su[j] -= tsu
+                t_sv[j] -= tsv
+                t_c[j] += tc
             k += m
-        own = blocks.part[c, 0] + a - blocks.colstart[c]
-        buf[PU, own] += pu
-        buf[PV, own] += pv
-        buf[SU, own] += su
-        buf[SV, own] += sv
-        buf[CONT, own] += cont
+        own = a - blocks.colstart[c]  # a's entry in part 0
+        s_pu[own] += pu
+        s_pv[own] += pv
+        s_su[own] += su
+        s_sv[own] += sv
+        s_c[own] += cont
+    for r, row in enumerate((s_pu, s_pv, s_su, s_sv, s_c)):
+        buf[r, base:base + size] = row
     for row in rows:
         scratch.release(row)
 
