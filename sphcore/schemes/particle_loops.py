@@ -44,7 +44,7 @@ periodic shift of each span stays valid; a rebuild wraps it into [0, P).
   within reach are first .. live - 1, and the span runs on to `end`, a multiple of LANES
   slots (short of it only where the fluid arrays end), whose slots past `live` hold e = 0.
   A vector loop over a span is then whole vectors, with no scalar remainder (the spans are
-  ~20 sources: the remainder was a third of the wcsph pair loop's time, docs/benchmarks.md).
+  ~20 sources, and the remainder a large part of the wcsph pair loop's time: docs/benchmarks.md).
   The padding's sources are whichever particles follow in memory, of this column or the
   next: they add 0 times finite values, nothing, to the target's sums and to buffer entries
   of the same block or of its part's padding. Unpadded, live = end.
@@ -93,6 +93,7 @@ from __future__ import annotations
 import math
 
 from .. import jit  # noqa: F401  (numba's cache folder first)
+from .. import scratch
 import numba
 import numpy as np
 from numba import prange, types
@@ -420,15 +421,21 @@ def kernel_table(w, wv, gsum, cnt, offs, span, targets, tx1, tx2, sx1, sx2, grid
 @numba.njit(fastmath=FAST, cache=True)
 def block_sums(buf, c, w, u, offs, span, blocks):
     """Block c's parts (module doc) of sum_b w_ab (u_b - u_a), antisymmetric: the pair's term to a
-    and, negated, to b; with u empty, of sum_b w_ab, symmetric (the same term to both)."""
-    buf[blocks.part[c, 0]:blocks.end[c]] = 0.0
+    and, negated, to b; with u empty, of sum_b w_ab, symmetric (the same term to both). They are
+    summed in a row of `sphcore.scratch` and copied into buf at the end: the span loop then
+    writes memory that LLVM knows to overlap nothing it reads, and needs no run-time overlap
+    check (the same additions in the same order as into buf itself)."""
+    base, size = blocks.part[c, 0], blocks.end[c] - blocks.part[c, 0]
+    row = scratch.allocate(size)
+    sums = numba.carray(row, size)
+    sums[:] = 0.0
     for a in range(blocks.colstart[c], blocks.colstart[c + 1]):
         k = offs[a]
         s = 0.0
         for o in range(span.shape[1]):
-            first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2]
+            first, end, bb = span[a, o, 0], span[a, o, 1], span[a, o, 2] - base
             m = end - first
-            ws, bs = w[k:k + m], buf[bb:bb + m]
+            ws, bs = w[k:k + m], sums[bb:bb + m]
             if u.shape[0] == 0:
                 for j in range(m):
                     s += ws[j]
@@ -441,7 +448,9 @@ def block_sums(buf, c, w, u, offs, span, blocks):
                     s += t
                     bs[j] -= t
             k += m
-        buf[blocks.part[c, 0] + a - blocks.colstart[c]] += s
+        sums[a - blocks.colstart[c]] += s
+    buf[base:base + size] = sums
+    scratch.release(row)
 
 
 @numba.njit(fastmath=FAST, cache=True)
