@@ -346,24 +346,34 @@ start() {
 
 # A process of its own session (a kill of the owner's process group does not reach it) that
 # stops this cluster once its owner is gone: the test session's end, a SIGKILL, a crash.
+# It is started in the background, so it leaves the owner's session some time after the fork:
+# start waits until it has (its file `watchdog.ready`), or a kill of the owner's group right
+# after start, on a busy machine, could take the watchdog with it.
 start_watchdog() {
     alive "$OWNER_PID" || return 0
     alive "$(pid_of "$DIR/run/watchdog.pid")" && return 0
+    local ready=$DIR/run/watchdog.ready i
+    rm -f "$ready"
     setsid bash -c '
-        owner=$1; shift
+        owner=$1; : >"$2"; shift 2
         while [[ -e /proc/$owner ]] && [[ $(cut -d")" -f2 /proc/$owner/stat 2>/dev/null | cut -c2) != Z ]]; do
             sleep 1
         done
-        exec bash "$@"' watchdog "$OWNER_PID" "${BASH_SOURCE[0]}" stop "$DIR" \
+        exec bash "$@"' watchdog "$OWNER_PID" "$ready" "${BASH_SOURCE[0]}" stop "$DIR" \
         </dev/null >>"$DIR/log/watchdog.log" 2>&1 &
     echo $! >"$DIR/run/watchdog.pid"
+    for i in $(seq 1 $((10 * WAIT_S))); do
+        [[ -e $ready ]] && return 0
+        sleep 0.1
+    done
+    failed "the watchdog did not start within ${WAIT_S} s"
 }
 
 stop_cluster() {
     local quiet=${1:-} watchdog
     watchdog=$(pid_of "$DIR/run/watchdog.pid")
     if [[ -n $watchdog && $watchdog != $$ ]] && alive "$watchdog"; then kill "$watchdog" 2>/dev/null || true; fi
-    rm -f "$DIR/run/watchdog.pid"
+    rm -f "$DIR/run/watchdog.pid" "$DIR/run/watchdog.ready"
     if [[ -s $CONF ]] && alive "$(ctld_pid)"; then
         # cancel the jobs first: `scontrol shutdown` leaves running job steps alive
         if [[ -n $(timeout 10 squeue -h -o %i 2>/dev/null) ]]; then
