@@ -28,6 +28,8 @@ import sys
 import tempfile
 import time
 
+import numpy as np
+
 #: the cases: the model and its options (RunParams keywords) beside h = 1/60, h/dx = 2, L1 = 1, U0M
 CASES = {"wcsph": {"model": "wcsph", "regulariser": 0.01}, "particles": {"model": "particles"}}
 WARM_UP = 20  # untimed steps before the first round
@@ -86,8 +88,6 @@ def paired(trees: list[pathlib.Path], case: str, rounds: int, steps: int) -> lis
 
 
 def quartiles(values) -> tuple[float, float, float]:
-    import numpy as np
-
     return tuple(float(q) for q in np.percentile(values, [50, 25, 75]))
 
 
@@ -131,7 +131,7 @@ def main(argv=None) -> int:
             lines.append(f"| {case} | {quartiles(ms[0])[0]:.3f} | {quartiles(ms[1])[0]:.3f} | {ratio[0]:.3f} | "
                          f"{ratio[1]:.3f} - {ratio[2]:.3f} | {load:.2f} - {os.getloadavg()[0]:.2f} |")
             print(f"bench_paired: {case} done", file=sys.stderr, flush=True)
-    from benchmarks import write_report
+    from benchmarks import write_report  # here: a worker runs this file as a script, beside no package
 
     print(write_report(root / "results" / "reports" / "bench_paired.md", "\n".join(lines) + "\n"))
     return 0
