@@ -52,8 +52,8 @@ periodic shift of each span stays valid; a rebuild wraps it into [0, P).
   Block c walks its particles a in order and adds each pair's term to a and, with the
   opposite sign, to b, into buffer parts of its own: part o of block c holds the
   particles of the column c + o (buffer index part[c, o] + b - colstart[col], i.e.
-  bbase + j for the j-th source of a span; each part ends in LANES entries of padding, which
-  the padded spans' last slots write into). A particle's sum is then the sum of its
+  bbase + j for the j-th source of a span; with padded spans each part ends in LANES entries
+  of padding, which the spans' last slots write into). A particle's sum is then the sum of its
   entries in part o of block c - o, o = 0..K1 (`part_sum`), in that order. Every
   prange iteration writes only its own block or its own particle, and the order of
   every sum is fixed by the cells, so results are bitwise identical at any thread count.
