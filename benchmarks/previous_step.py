@@ -282,14 +282,10 @@ class PreviousWCSPH(wcsph.WCSPHModel):
             self.moved = self.drifted = False
             if self.summation:
                 self.rho[:] = self.rho0 * wc.gamma_scale * (nb.ff.gsum + nb.fw.gsum)
-        np.multiply(wc.c2, self.rho - wc.rho0, out=self.p_fluid)
-        self.p_fluid += wc.p_bg
+        wk.fluid_state(self.p_fluid, self.inv, self.rho, wc.c2, wc.rho0, wc.p_bg)
         pw, rhow, valu, valv = self.wall_state
-        wk.wall_states(pw, rhow, valu, valv, self.wall_points, self.fluid.x1, self.fluid.u, self.v, self.rho,
-                       self.p_fluid, nb.ws, self.lat.grid, wc)
-        for inv, rho in ((self.inv, self.rho), (self.inv_w, rhow)):
-            np.divide(1.0, rho, out=inv[0])
-            np.multiply(inv[0], inv[0], out=inv[1])
+        wk.wall_states(pw, rhow, self.inv_w, valu, valv, self.wall_points, self.fluid.x1, self.fluid.u, self.v,
+                       self.rho, self.p_fluid, nb.ws, self.lat.grid, wc, self.fixed_walls)
         du, dv, drho = self.rates
         fric, press = self.f_wall
         rates(du, dv, drho, self.lap, fric, press, self.fluid, self.v, self.rho, self.p_fluid, self.inv,

@@ -273,3 +273,92 @@ def test_the_regulariser_weakens_the_wall_friction():
     p = RunParams(scheme="lagrangian", extension="U0M", h=1 / 10, hdx=2, L1=0.2, gradp=-3.0, mu=1.7)
     plain, morris = sphcore.run(p), sphcore.run(p.replace(regulariser=0.01))
     assert morris.slip > plain.slip and morris.slip == pytest.approx(plain.slip, rel=0.05)
+
+
+# -- the parallel reductions: chunks fixed by the particle count --------------------------
+def at_threads(threads, f, *args):
+    """f(*args) on `threads` numba threads (the count set back after)."""
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        return f(*args)
+    finally:
+        numba.set_num_threads(before)
+
+
+@pytest.mark.parametrize("n", [1, 511, 512, 5000, 10007, 200_001])
+def test_chunks_tile_the_particles_in_order(n):
+    from sphcore.schemes import particle_loops as lk
+
+    chunks = lk.chunk_count(n)
+    bounds = [lk.chunk_range(c, n, chunks) for c in range(chunks)]
+    assert 1 <= chunks <= lk.CHUNKS_MAX and bounds[0][0] == 0 and bounds[-1][1] == n
+    assert all(end == first for (_, end), (first, _) in zip(bounds, bounds[1:]))
+    sizes = [end - first for first, end in bounds]
+    assert max(sizes) - min(sizes) <= 1 and (n < lk.CHUNK_MIN or min(sizes) >= lk.CHUNK_MIN)
+
+
+def scattered_fluid(n, seed=3):
+    """n particles at random (x1, x2), a few beyond the walls (the outer layers take them), with u."""
+    from sphcore.schemes.particle_data import Fluid
+
+    rng = np.random.default_rng(seed)
+    x2 = rng.uniform(-0.01, 1.01, n)
+    return Fluid(rng.uniform(0.0, 1.0, n), x2, 0.4 * x2 * (1 - x2) + 0.01 * rng.standard_normal(n),
+                 np.arange(n)), rng
+
+
+@pytest.mark.parametrize("n, n_layers", [(10007, 37), (700, 5)])
+def test_measure_is_the_layer_statistics_and_the_same_on_any_thread_count(n, n_layers):
+    """Layer velocity (u* at the centre plus the mean deviation), mean Laplacian, std of u - u* and
+    both residuals against numpy's; bit for bit the same at 1 and 2 threads."""
+    from sphcore.schemes import particle_loops as lk
+
+    fluid, rng = scattered_fluid(n)
+    lap, rho = rng.standard_normal(n), rng.uniform(0.5, 2.0, n)
+    exact = np.array([0.7, -0.2, 0.3])  # u* = 0.7 x (1 - x) - 0.2 + 0.5 x
+    layer = np.clip((fluid.x2 * n_layers).astype(int), 0, n_layers - 1)
+
+    def u_star(x):
+        return exact[0] * x * (1 - x) + exact[1] + (exact[2] - exact[1]) * x
+
+    dev = fluid.u - u_star(fluid.x2)
+    count = np.bincount(layer, minlength=n_layers)
+    mean = np.bincount(layer, dev, n_layers) / count
+    centres = (np.arange(n_layers) + 0.5) / n_layers
+    std = np.sqrt(np.bincount(layer, (dev - mean[layer]) ** 2, n_layers) / count)
+    for rate, weight, shift, residual in ((lap, lap[:0], -3.0, np.max(np.abs(lap + 3.0))),
+                                          (lap, rho, 0.0, np.max(np.abs(rho * lap)))):
+        one = at_threads(1, lk.measure, fluid, lap, exact, n_layers, rate, weight, shift)
+        two = at_threads(2, lk.measure, fluid, lap, exact, n_layers, rate, weight, shift)
+        np.testing.assert_allclose(one[0], u_star(centres) + mean, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(one[1], np.bincount(layer, lap, n_layers) / count, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(one[2], std, rtol=1e-12)
+        assert one[3] == residual
+        assert all(np.asarray(a).tobytes() == np.asarray(b).tobytes() for a, b in zip(one, two))
+
+
+def test_displacement_bound_is_the_range_formula_on_any_thread_count():
+    from sphcore.schemes import particle_loops as lk
+
+    rng = np.random.default_rng(4)
+    x1_ref, x2_ref = rng.random(9001), rng.random(9001)
+    d1, d2 = 1e-3 * rng.standard_normal(9001), 1e-3 * rng.standard_normal(9001)
+    d1[7777] = 0.05  # the largest move, in a late chunk
+    pair = np.hypot(np.ptp(np.append(d1, 0.0)), np.ptp(np.append(d2, 0.0)))
+    wall = np.sqrt(np.max(d1 ** 2 + d2 ** 2))
+    for mirror, expected in ((False, max(pair, wall)), (True, max(pair, 2 * wall))):
+        args = (x1_ref + d1, x2_ref + d2, x1_ref, x2_ref, mirror)
+        assert at_threads(1, lk.displacement_bound, *args) == at_threads(2, lk.displacement_bound, *args)
+        assert at_threads(2, lk.displacement_bound, *args) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("where", [0, 4321, 9999])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -2.0])
+def test_bounded_finds_a_bad_velocity_in_any_chunk(where, bad):
+    from sphcore.schemes import particle_loops as lk
+
+    u = np.linspace(-1.0, 1.0, 10000)
+    assert at_threads(2, lk.bounded, u, 1.0) and at_threads(1, lk.bounded, u, 1.0)
+    u[where] = bad
+    assert not at_threads(2, lk.bounded, u, 1.5) and not at_threads(1, lk.bounded, u, 1.5)

@@ -5,6 +5,7 @@ defaults; the agreement with the rows model is measured at the paper's values to
 """
 import io
 import itertools
+import math
 import re
 
 import numba
@@ -237,12 +238,17 @@ def test_renormalised_takeda_does_not_conserve_momentum():
 
 # -- runs -----------------------------------------------------------------------------
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
-@pytest.mark.parametrize("ext, jitter", [("ASM", 0.0), ("ADAMI", 0.4), ("TAK", 0.2)])
-def test_bitwise_identical_at_one_and_two_threads(ext, jitter):
-    p = RunParams(scheme="lagrangian", model="wcsph", extension=ext, h=1 / 20, hdx=2, L1=0.3, t_max=0.02, tol=1e-12,
+@pytest.mark.parametrize("ext, jitter, L1", [("ASM", 0.0, 0.3), ("ADAMI", 0.4, 0.3), ("TAK", 0.2, 0.3),
+                                             ("U0M", 0.3, 1.0)])
+def test_bitwise_identical_at_one_and_two_threads(ext, jitter, L1):
+    """Also where the reductions over the particles split them in chunks (1600 particles: 3)."""
+    from sphcore.schemes import particle_loops as lk
+
+    p = RunParams(scheme="lagrangian", model="wcsph", extension=ext, h=1 / 20, hdx=2, L1=L1, t_max=0.02, tol=1e-12,
                   jitter=jitter, seed=5, snapshot_times=(0.01,), **PHYS)
     one, two = sphcore.run(p), sphcore.run(p.replace(threads=2))
     assert one.stop_reason == "t_max" and one.steps > 10
+    assert L1 < 1 or lk.chunk_count(one.extra_attrs["n_particles"]) > 1
     for name in ("u", "lap", "u_std", "u_wall", "lap_wall", "u_wall_top", "lap_wall_top"):
         assert getattr(one, name).tobytes() == getattr(two, name).tobytes(), name
     for name in ("slip_bottom", "slip_top", "residual", "v_rms_rel", "rho_dev_max", "pairs"):
@@ -416,3 +422,67 @@ def test_wcsph_options_are_refused_by_the_other_models(field, value):
 def test_a_scene_without_velocity_scale_is_refused():
     with pytest.raises(ParameterError, match="^c_sound_factor: the scene has no velocity scale"):
         RunParams(scheme="lagrangian", model="wcsph", extension="ASM", h=1 / 10, hdx=2, gradp=0.0)
+
+
+# -- the parallel reductions (`particle_loops.chunk_count`) -------------------------------
+def at_threads(threads, f, *args):
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        return f(*args)
+    finally:
+        numba.set_num_threads(before)
+
+
+def test_the_kick_adds_the_rates_and_sums_the_wall_forces_the_same_on_any_thread_count():
+    """(u, v, rho) += dt/2 rates exactly as numpy adds them; the impulses gain dt/2 times the body
+    force and the wall forces' sums (math.fsum's to rounding), bit for bit the same at 1 and 2 threads."""
+    from sphcore.schemes import wcsph_loops as wk
+
+    rng = np.random.default_rng(8)
+    n = 7001
+    state, rates, f_wall = rng.random((3, n)), rng.standard_normal((3, n)), rng.standard_normal((2, n))
+    out = {}
+    for threads in (1, 2):
+        for density_too in (True, False):
+            s, impulse = state.copy(), np.array([1.0, 2.0, 3.0])
+            at_threads(threads, wk.kick, s[0], s[1], s[2], rates[0], rates[1], rates[2], 0.25, density_too, f_wall,
+                       impulse, -4.0)
+            out[threads, density_too] = s, impulse
+    for density_too in (True, False):
+        s, impulse = out[1, density_too]
+        expected = state + 0.25 * rates
+        if not density_too:
+            expected[2] = state[2]
+        assert np.array_equal(s, expected)
+        np.testing.assert_allclose(impulse, [1.0 - 1.0, 2.0 + 0.25 * math.fsum(f_wall[0]),
+                                             3.0 + 0.25 * math.fsum(f_wall[1])], rtol=1e-13)
+        assert s.tobytes() == out[2, density_too][0].tobytes()
+        assert impulse.tobytes() == out[2, density_too][1].tobytes()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_within_finds_what_breaks_a_state_in_any_chunk(threads):
+    """A particle out of the channel, a non-finite or too fast one, a non-positive density, or a layer
+    with no particle, wherever it is, makes the state fail the per-step check."""
+    from sphcore.schemes import wcsph_loops as wk
+
+    rng = np.random.default_rng(9)
+    n, n_rows = 6000, 30
+    x2 = (np.arange(n) % n_rows + 0.5) / n_rows  # every layer held, in every chunk
+    base = dict(x1=rng.random(n), x2=x2, u=rng.standard_normal(n), v=rng.standard_normal(n), rho=1.0 + 0 * x2)
+
+    def ok(**changed):
+        a = {k: v.copy() for k, v in base.items()}
+        for k, (i, value) in changed.items():
+            a[k][i] = value
+        return at_threads(threads, wk.within, a["x1"], a["x2"], a["u"], a["v"], a["rho"], 10.0, n_rows)
+
+    assert ok()
+    for i in (0, 3001, n - 1):
+        for change in (dict(x2=(i, 1.0)), dict(x2=(i, -1e-9)), dict(x1=(i, np.nan)), dict(u=(i, 11.0)),
+                       dict(v=(i, -np.inf)), dict(rho=(i, 0.0))):
+            assert not ok(**change), (i, change)
+    empty = base["x2"].copy()
+    empty[empty == empty[17]] = empty[18]  # layer 17 emptied, its particles moved to layer 18
+    assert not at_threads(threads, wk.within, base["x1"], empty, base["u"], base["v"], base["rho"], 10.0, n_rows)

@@ -326,20 +326,33 @@ def half_spans(offs, span, x1, x2, start, grid, blocks, lanes):
     return offs[n]
 
 
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)
 def displacement_bound(x1, x2, x1_ref, x2_ref, mirror):
     """An upper bound of how much any pair distance (fluid-fluid or fluid-wall point) changed
     since the fluid was at (x1_ref, x2_ref): sqrt(range(d1)^2 + range(d2)^2) for two fluid
     particles (d = x - x_ref; a common translation changes no distance), max |d| to a fixed wall
-    point, 2 max |d| to an ASM ghost (`mirror`: it moves as its source, mirrored)."""
-    lo1 = hi1 = lo2 = hi2 = 0.0
-    big = 0.0
-    for a in range(x1.shape[0]):
-        d1 = x1[a] - x1_ref[a]
-        d2 = x2[a] - x2_ref[a]
-        lo1, hi1 = min(lo1, d1), max(hi1, d1)
-        lo2, hi2 = min(lo2, d2), max(hi2, d2)
-        big = max(big, d1 * d1 + d2 * d2)
+    point, 2 max |d| to an ASM ghost (`mirror`: it moves as its source, mirrored). Chunk by
+    chunk (`chunk_count`); minima and maxima are exact in any order."""
+    n = x1.shape[0]
+    chunks = chunk_count(n)
+    part = np.empty((chunks, 5))  # per chunk: min d1, max d1, min d2, max d2, max |d|^2
+    for c in prange(chunks):
+        first, end = chunk_range(c, n, chunks)
+        xs, ys, xr, yr = x1[first:end], x2[first:end], x1_ref[first:end], x2_ref[first:end]
+        lo1 = hi1 = lo2 = hi2 = 0.0
+        big = 0.0
+        for a in range(end - first):
+            d1 = xs[a] - xr[a]
+            d2 = ys[a] - yr[a]
+            lo1, hi1 = min(lo1, d1), max(hi1, d1)
+            lo2, hi2 = min(lo2, d2), max(hi2, d2)
+            big = max(big, d1 * d1 + d2 * d2)
+        part[c, 0], part[c, 1], part[c, 2], part[c, 3], part[c, 4] = lo1, hi1, lo2, hi2, big
+    lo1, hi1, lo2, hi2, big = part[0, 0], part[0, 1], part[0, 2], part[0, 3], part[0, 4]
+    for c in range(1, chunks):
+        lo1, hi1 = min(lo1, part[c, 0]), max(hi1, part[c, 1])
+        lo2, hi2 = min(lo2, part[c, 2]), max(hi2, part[c, 3])
+        big = max(big, part[c, 4])
     wall = math.sqrt(big) * (2.0 if mirror else 1.0)
     return max(math.sqrt((hi1 - lo1) ** 2 + (hi2 - lo2) ** 2), wall)
 
@@ -593,6 +606,31 @@ def follow_ghosts(gx1, gx2, gdb, walls, fluid):
 
 
 # -- stepping and measurements -------------------------------------------------------
+# The reductions over the particles (`measure`, `bounded`, `displacement_bound`, and wcsph's kick
+# and `within`) run in parallel over chunks of consecutive particles whose count depends on the
+# particle count alone (`chunk_count`): each chunk reduces its own particles in order into its
+# own entries, and the chunks' entries are combined in chunk order, so every sum is the same on
+# any number of threads. Their combining loops are written out: in a parallel function numba
+# turns an array expression (or np.zeros) into a parallel loop of its own, whose start costs
+# more than these loops (docs/design.md#numba).
+#: a chunk holds CHUNK_MIN particles at least (one prange iteration each), and there are
+#: CHUNKS_MAX chunks at most (their partial results, e.g. layer sums, are combined serially)
+CHUNK_MIN = 512
+CHUNKS_MAX = 16
+
+
+@numba.njit(cache=True)
+def chunk_count(n):
+    """The number of chunks of n particles: n/CHUNK_MIN, rounded down, between 1 and CHUNKS_MAX."""
+    return max(1, min(CHUNKS_MAX, n // CHUNK_MIN))
+
+
+@numba.njit(cache=True)
+def chunk_range(c, n, chunks):
+    """The particles first .. end - 1 of chunk c of `chunks` (sizes differ by one at most)."""
+    return c * n // chunks, (c + 1) * n // chunks
+
+
 @numba.njit(parallel=True, cache=True)
 def drift(x1, u, dt):
     """x1 += dt u (v = 0: x2 does not move; x1 is wrapped when the neighbour list is rebuilt)."""
@@ -600,38 +638,119 @@ def drift(x1, u, dt):
         x1[a] += dt * u[a]
 
 
+@numba.njit(parallel=True, cache=True)
+def kick(u, lap, gradp, dt_rho):
+    """u += dt/(2 rho) (mu <Lap u> - gradP), dt_rho = dt/(2 rho)."""
+    for a in prange(u.shape[0]):
+        u[a] += dt_rho * (lap[a] - gradp)
+
+
+@numba.njit(parallel=True, cache=True)
+def bounded(u, bound):
+    """Whether every u is finite and |u| <= bound."""
+    n = u.shape[0]
+    chunks = chunk_count(n)
+    ok = np.empty(chunks, np.bool_)
+    for c in prange(chunks):
+        first, end = chunk_range(c, n, chunks)
+        us = u[first:end]
+        good = True
+        for a in range(end - first):
+            good &= math.isfinite(us[a]) and abs(us[a]) <= bound
+        ok[c] = good
+    for c in range(chunks):
+        if not ok[c]:
+            return False
+    return True
+
+
 @numba.njit(cache=True)
-def measure(fluid, lap, exact, n_layers, gradp):
+def layer_of(x2, n_layers):
+    """The layer of width 1/n_layers that holds x2 (the first and last take what lies beyond)."""
+    return min(max(int(x2 * n_layers), 0), n_layers - 1)
+
+
+@numba.njit(cache=True)
+def layer_sums(sums, dev, x2, u, lap, rate, weight, shift, exact, n_layers):
+    """One chunk's part of `measure`: per layer j the count and the sums of u - u* and of lap into
+    sums[:, j], and u - u* into dev; returns the chunk's residual (weight = 1 where it is empty)."""
+    a_coef, u_b, u_t = exact[0], exact[1], exact[2]
+    for i in range(3):
+        for j in range(n_layers):
+            sums[i, j] = 0.0
+    weighted = weight.shape[0] > 0
+    res = 0.0
+    for a in range(x2.shape[0]):
+        x = x2[a]
+        j = layer_of(x, n_layers)
+        dev[a] = u[a] - (a_coef * x * (1.0 - x) + u_b + (u_t - u_b) * x)
+        sums[0, j] += 1.0
+        sums[1, j] += dev[a]
+        sums[2, j] += lap[a]
+        res = max(res, abs((weight[a] if weighted else 1.0) * rate[a] - shift))
+    return res
+
+
+@numba.njit(cache=True)
+def layer_squares(sq, x2, dev, mean, n_layers):
+    """One chunk's sums of (dev - mean_j)^2 per layer j into sq."""
+    for j in range(n_layers):
+        sq[j] = 0.0
+    for a in range(x2.shape[0]):
+        j = layer_of(x2[a], n_layers)
+        d = dev[a] - mean[j]
+        sq[j] += d * d
+
+
+@numba.njit(parallel=True, cache=True)
+def measure(fluid, lap, exact, n_layers, rate, weight, shift):
     """The particles binned in layers of width dx = 1/n_layers in x2 (docs/measurements.md):
-    (layer velocity, layer mean of mu <Lap u>, layer std of u - u*, max_a |lap_a - gradP|).
+    (layer velocity, layer mean of mu <Lap u>, layer std of u - u*, the residual
+    max_a |weight_a rate_a - shift|), weight = 1 where it is empty: the particles model's residual
+    is max_a |mu <Lap u>_a - gradP|, wcsph's max_a rho_a |du_a/dt|.
 
     The layer velocity is u*(x_j) plus the layer mean of the deviation u_a - u*(x2_a), x_j the
     layer centre, so sampling u* at scattered x2 adds no bias; on the lattice it is the row mean.
     exact = (A, U_bottom, U_top): u*(x) = A x (1 - x) + U_bottom + (U_top - U_bottom) x.
+    The sums are taken chunk by chunk (`chunk_count`).
     """
-    a_coef, u_b, u_t = exact[0], exact[1], exact[2]
+    x2, u = fluid.x2, fluid.u
     n = lap.shape[0]
-    layer = np.empty(n, np.int64)
+    chunks = chunk_count(n)
     dev = np.empty(n)
-    count = np.zeros(n_layers)
-    mean = np.zeros(n_layers)
-    lap_mean = np.zeros(n_layers)
-    res = 0.0
-    for a in range(n):
-        x = fluid.x2[a]
-        layer[a] = min(max(int(x * n_layers), 0), n_layers - 1)
-        dev[a] = fluid.u[a] - (a_coef * x * (1.0 - x) + u_b + (u_t - u_b) * x)
-        count[layer[a]] += 1.0
-        mean[layer[a]] += dev[a]
-        lap_mean[layer[a]] += lap[a]
-        res = max(res, abs(lap[a] - gradp))
-    mean /= count
-    var = np.zeros(n_layers)
-    for a in range(n):
-        d = dev[a] - mean[layer[a]]
-        var[layer[a]] += d * d
-    u_layer = np.empty(n_layers)
+    sums = np.empty((chunks, 3, n_layers))  # per chunk and layer: count, sum of u - u*, sum of lap
+    sq = np.empty((chunks, n_layers))
+    res = np.empty(chunks)
+    for c in prange(chunks):
+        first, end = chunk_range(c, n, chunks)
+        res[c] = layer_sums(sums[c], dev[first:end], x2[first:end], u[first:end], lap[first:end],
+                            rate[first:end], weight[first:end], shift, exact, n_layers)  # weight: empty or n
+    total = np.empty((3, n_layers))
+    for i in range(3):
+        for j in range(n_layers):
+            total[i, j] = sums[0, i, j]
+    residual = res[0]
+    for c in range(1, chunks):
+        residual = max(residual, res[c])
+        for i in range(3):
+            for j in range(n_layers):
+                total[i, j] += sums[c, i, j]
+    mean = np.empty(n_layers)
     for j in range(n_layers):
+        mean[j] = total[1, j] / total[0, j]
+    for c in prange(chunks):
+        first, end = chunk_range(c, n, chunks)
+        layer_squares(sq[c], x2[first:end], dev[first:end], mean, n_layers)
+    a_coef, u_b, u_t = exact[0], exact[1], exact[2]
+    u_layer = np.empty(n_layers)
+    lap_mean = np.empty(n_layers)
+    u_std = np.empty(n_layers)
+    for j in range(n_layers):
+        var = sq[0, j]
+        for c in range(1, chunks):
+            var += sq[c, j]
         x = (j + 0.5) / n_layers
         u_layer[j] = a_coef * x * (1.0 - x) + u_b + (u_t - u_b) * x + mean[j]
-    return u_layer, lap_mean / count, np.sqrt(var / count), res
+        lap_mean[j] = total[2, j] / total[0, j]
+        u_std[j] = math.sqrt(var / total[0, j])
+    return u_layer, lap_mean, u_std, residual

@@ -412,7 +412,7 @@ class ParticleModel:
 
     def kick(self, dt_half: float) -> None:
         """u += dt/2 (mu <Lap u> - gradP)/rho."""
-        self.fluid.u[:] += dt_half / self.rho * (self.lap - self.gradp)
+        lk.kick(self.fluid.u, self.lap, self.gradp, dt_half / self.rho)
 
     def drift(self, dt: float) -> None:
         lk.drift(self.fluid.x1, self.fluid.u, dt)
@@ -427,11 +427,10 @@ class ParticleModel:
         self.moved = True
 
     def bounded(self, bound: float) -> bool:
-        u = self.fluid.u
-        return bool(np.all(np.isfinite(u)) and np.max(np.abs(u)) <= bound)
+        return bool(lk.bounded(self.fluid.u, bound))
 
     def measure(self):
-        return lk.measure(self.fluid, self.lap, self.exact, self.lat.n_rows, self.gradp)
+        return lk.measure(self.fluid, self.lap, self.exact, self.lat.n_rows, self.lap, self.lap[:0], self.gradp)
 
     def layers(self):
         u_mean, lap_mean, u_std, _ = self.measure()

@@ -188,17 +188,10 @@ class WCSPHModel:
             if self.summation:
                 sums = nb.ff.gsum + nb.fw.gsum if self.walls_in_sum else nb.ff.gsum
                 self.rho[:] = self.rho0 * wc.gamma_scale * sums
-        np.multiply(wc.c2, self.rho - wc.rho0, out=self.p_fluid)
-        self.p_fluid += wc.p_bg
+        wk.fluid_state(self.p_fluid, self.inv, self.rho, wc.c2, wc.rho0, wc.p_bg)
         pw, rhow, valu, valv = self.wall_state
-        wk.wall_states(pw, rhow, valu, valv, self.wall_points, self.fluid.x1, self.fluid.u, self.v, self.rho,
-                       self.p_fluid, nb.ws, grid, wc)
-        if self.fixed_walls:
-            pw.fill(wc.p_bg)
-            rhow.fill(wc.rho0)
-        for inv, rho in ((self.inv, self.rho), (self.inv_w, rhow)):
-            np.divide(1.0, rho, out=inv[0])
-            np.multiply(inv[0], inv[0], out=inv[1])
+        wk.wall_states(pw, rhow, self.inv_w, valu, valv, self.wall_points, self.fluid.x1, self.fluid.u, self.v,
+                       self.rho, self.p_fluid, nb.ws, grid, wc, self.fixed_walls)
         if self.pair_buf.shape[1] < nb.buf.size:
             self.pair_buf = np.empty((5, nb.buf.size))
         ff, f = nb.ff, self.fluid
@@ -222,9 +215,8 @@ class WCSPHModel:
         """(u, v) += dt/2 (du/dt, dv/dt) and, with the continuity equation, rho += dt/2 drho/dt; the
         impulses of the body force and the wall pairs' x1 forces of the same evaluation are added up."""
         du, dv, drho = self.rates
-        fric, press = wk.kick(self.fluid.u, self.v, self.rho, du, dv, drho, dt_half, not self.summation, self.f_wall)
-        body = self.lat.n_particles * self.wc.m * self.wc.g
-        self.impulse += (dt_half * body, dt_half * fric, dt_half * press)
+        wk.kick(self.fluid.u, self.v, self.rho, du, dv, drho, dt_half, not self.summation, self.f_wall, self.impulse,
+                self.lat.n_particles * self.wc.m * self.wc.g)
 
     def drift(self, dt: float) -> None:
         wk.drift(self.fluid.x1, self.fluid.x2, self.fluid.u, self.v, dt)
@@ -271,8 +263,7 @@ class WCSPHModel:
 
     def measure(self):
         """(layer u, layer mean of mu <Lap u>, layer std of u - u*, max_a rho_a |du_a/dt|)."""
-        u_layer, lap_layer, u_std, _ = lk.measure(self.fluid, self.lap, self.exact, self.lat.n_rows, self.gradp)
-        return u_layer, lap_layer, u_std, float(np.max(np.abs(self.rho * self.rates[0])))
+        return lk.measure(self.fluid, self.lap, self.exact, self.lat.n_rows, self.rates[0], self.rho, 0.0)
 
     def layers(self):
         u_layer, lap_layer, u_std, _ = self.measure()

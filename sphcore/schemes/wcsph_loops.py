@@ -74,9 +74,10 @@ Consts = collections.namedtuple("Consts", "m G C mu rho0 g c2 p_bg reg_h2 gamma_
 
 
 @numba.njit(parallel=True, fastmath=FAST, error_model="numpy", cache=True)
-def wall_states(pw, rhow, valu, valv, walls, fx1, u, v, rho, p, ws, grid, wc):
-    """Per wall point: Adami's pressure and density, and the parts of the extension's wall
-    values that do not depend on the fluid particle a (for u and v), from the walls' table ws."""
+def wall_states(pw, rhow, inv_w, valu, valv, walls, fx1, u, v, rho, p, ws, grid, wc, fixed):
+    """Per wall point: Adami's pressure and density (with `fixed`, the reference state p_bg,
+    rho0), 1/rho_w and 1/rho_w^2 in inv_w, and the parts of the extension's wall values that
+    do not depend on the fluid particle a (for u and v), from the walls' table ws."""
     k_wall, k_mirror, k_shepard = wc.coef[0], wc.coef[1], wc.coef[2]
     for b in prange(walls.x1.shape[0]):
         xb = walls.x1[b]
@@ -96,8 +97,13 @@ def wall_states(pw, rhow, valu, valv, walls, fx1, u, v, rho, p, ws, grid, wc):
                 sv += e * vs[j]
             k += end - first
         g = ws.gsum[b]
-        pw[b] = sp / g if g > 0.0 else wc.p_bg
-        rhow[b] = wc.rho0 + (pw[b] - wc.p_bg) / wc.c2
+        if fixed:
+            pw[b], rhow[b] = wc.p_bg, wc.rho0
+        else:
+            pw[b] = sp / g if g > 0.0 else wc.p_bg
+            rhow[b] = wc.rho0 + (pw[b] - wc.p_bg) / wc.c2
+        inv_w[0, b] = 1.0 / rhow[b]
+        inv_w[1, b] = inv_w[0, b] * inv_w[0, b]
         src = walls.src[b]
         u_mirror, v_mirror = (u[src], v[src]) if src >= 0 else (0.0, 0.0)
         u_shepard, v_shepard = (su / g, sv / g) if g > 0.0 else (0.0, 0.0)
@@ -300,37 +306,85 @@ def wall_repulsion(y, d0, a0):
     return f
 
 
-@numba.njit(cache=True)
-def kick(u, v, rho, du, dv, drho, dt_half, density_too, f_wall):
-    """(u, v) += dt/2 (du/dt, dv/dt), and rho += dt/2 drho/dt with `density_too`; returns the sums
-    of the wall pairs' x1 forces f_wall (friction, pressure) for the impulses."""
-    fric = 0.0
-    press = 0.0
-    for a in range(u.shape[0]):
-        u[a] += dt_half * du[a]
-        v[a] += dt_half * dv[a]
-        if density_too:
-            rho[a] += dt_half * drho[a]
-        fric += f_wall[0, a]
-        press += f_wall[1, a]
-    return fric, press
+@numba.njit(parallel=True, cache=True)
+def fluid_state(p, inv, rho, c2, rho0, p_bg):
+    """The pressure p = c2 (rho - rho0) + p_bg, 1/rho and 1/rho^2 (inv) of every fluid particle."""
+    for a in prange(rho.shape[0]):
+        p[a] = c2 * (rho[a] - rho0) + p_bg
+        inv[0, a] = 1.0 / rho[a]
+        inv[1, a] = inv[0, a] * inv[0, a]
 
 
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)
+def kick(u, v, rho, du, dv, drho, dt_half, density_too, f_wall, impulse, body):
+    """(u, v) += dt/2 (du/dt, dv/dt), and rho += dt/2 drho/dt with `density_too`; adds dt/2 times
+    the body force `body` and the sums of the wall pairs' x1 forces f_wall (friction, pressure;
+    chunk by chunk, `particle_loops.chunk_count`) to the impulses."""
+    n = u.shape[0]
+    chunks = lk.chunk_count(n)
+    part = np.empty((chunks, 2))
+    for c in prange(chunks):
+        first, end = lk.chunk_range(c, n, chunks)
+        us, vs, rs, dus, dvs, drs = u[first:end], v[first:end], rho[first:end], du[first:end], dv[first:end], \
+            drho[first:end]
+        fs, ps = f_wall[0, first:end], f_wall[1, first:end]
+        fric = 0.0
+        press = 0.0
+        for a in range(end - first):
+            us[a] += dt_half * dus[a]
+            vs[a] += dt_half * dvs[a]
+            if density_too:
+                rs[a] += dt_half * drs[a]
+            fric += fs[a]
+            press += ps[a]
+        part[c, 0], part[c, 1] = fric, press
+    fric, press = part[0, 0], part[0, 1]
+    for c in range(1, chunks):
+        fric += part[c, 0]
+        press += part[c, 1]
+    impulse[0] += dt_half * body
+    impulse[1] += dt_half * fric
+    impulse[2] += dt_half * press
+
+
+@numba.njit(parallel=True, cache=True)
 def within(x1, x2, u, v, rho, bound, n_rows):
     """Whether the state is finite, |u|, |v| <= bound, rho > 0, every particle inside the channel
-    (0 < x2 < 1) and every layer of width 1/n_rows holding one: one pass, the test of every step
-    (`WCSPHModel.bounded` finds the reason when it fails)."""
-    count = np.zeros(n_rows, np.int64)
+    (0 < x2 < 1) and every layer of width 1/n_rows holding one: one pass, chunk by chunk
+    (`particle_loops.chunk_count`), the test of every step (`WCSPHModel.bounded` finds the reason
+    when it fails)."""
+    n = x1.shape[0]
+    chunks = lk.chunk_count(n)
+    ok = np.empty(chunks, np.bool_)
+    seen = np.empty((chunks, n_rows), np.bool_)
+    for c in prange(chunks):
+        first, end = lk.chunk_range(c, n, chunks)
+        ok[c] = chunk_within(seen[c], x1[first:end], x2[first:end], u[first:end], v[first:end], rho[first:end],
+                             bound)
+    for c in range(chunks):
+        if not ok[c]:
+            return False
+    for j in range(n_rows):
+        held = False
+        for c in range(chunks):
+            held |= seen[c, j]
+        if not held:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def chunk_within(seen, x1, x2, u, v, rho, bound):
+    """`within` for one chunk's particles; seen[j]: whether layer j holds one of them."""
+    n_rows = seen.shape[0]
+    for j in range(n_rows):
+        seen[j] = False
     for a in range(x1.shape[0]):
         if not (math.isfinite(x1[a]) and math.isfinite(x2[a]) and math.isfinite(u[a]) and math.isfinite(v[a])
                 and math.isfinite(rho[a]) and abs(u[a]) <= bound and abs(v[a]) <= bound and rho[a] > 0.0
                 and 0.0 < x2[a] < 1.0):
             return False
-        count[min(int(x2[a] * n_rows), n_rows - 1)] += 1
-    for j in range(n_rows):
-        if count[j] == 0:
-            return False
+        seen[lk.layer_of(x2[a], n_rows)] = True
     return True
 
 
