@@ -1,7 +1,7 @@
 """One lever at a time: the particle step of this checkout against the same step of a git revision, paired.
 
-    python -m benchmarks.bench_paired --base REV [--rounds 30] [--steps 20] [--threads 1 [2 ...]]
-    # writes results/reports/bench_paired.md
+    python -m benchmarks.bench_paired --base REV [--rounds 30] [--steps 20] [--threads 1 [2 ...]] [--out PATH]
+    # writes results/reports/bench_paired.md, or PATH (a lever's report of its own)
 
 The machine's speed moves by up to 2x within minutes (docs/benchmarks.md), so two runs one after
 the other compare the machine as much as the code. Here both codes step at once, in turn: the
@@ -100,6 +100,8 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=20, help="timed steps of each side in a round")
     ap.add_argument("--threads", type=int, nargs="+", default=[1], help="numba threads of both sides, "
                     "one pair of processes for each count")
+    ap.add_argument("--out", default="results/reports/bench_paired.md",
+                    help="the report, relative to the repository root")
     ap.add_argument("--worker", choices=sorted(CASES), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
@@ -142,7 +144,7 @@ def main(argv=None) -> int:
                 print(f"bench_paired: {case} on {threads} thread(s) done", file=sys.stderr, flush=True)
     from benchmarks import write_report  # here: a worker runs this file as a script, beside no package
 
-    print(write_report(root / "results" / "reports" / "bench_paired.md", "\n".join(lines) + "\n"))
+    print(write_report(root / args.out, "\n".join(lines) + "\n"))
     return 0
 
 
