@@ -9,11 +9,19 @@ import sphcore
 from sphcore import RunParams, io, kernels, plots, selection, tables, theory
 
 matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 
 GRADP, MU = -4.0, 1.1
 HS = (1 / 10, 1 / 15)
 M = kernels.moments(kernels.make())
 RC = pathlib.Path(__file__).parents[1] / "workflow" / "matplotlibrc"
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    """Each test's figures closed after it (pyplot keeps every figure it made open)."""
+    yield
+    plt.close("all")
 
 
 @pytest.fixture(scope="module")

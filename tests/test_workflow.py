@@ -15,6 +15,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -328,7 +329,9 @@ def test_a_second_experiment_leaves_the_first_and_the_committed_results_untouche
     assert plan.root == "results/ci_mu" and all((workdir / p).exists() for p in plan.outputs())
     assert {name: digests(workdir / "results" / name) for name in ("ci", "paper")} == before
     assert "Nothing to be done" in output_of(snakemake(workdir, "all", "-n"))  # the first is still complete
-    both = io.open_runs(workdir / "results")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", io.StaleRunsWarning)  # the runs of an h added and taken back before
+        both = io.open_runs(workdir / "results")
     assert set(both.experiment.values) == {"ci", "ci_mu"} and both.indexes["run"].is_unique
     assert set(both.sel(experiment="ci_mu").mu.values) == {1.3}
 
@@ -370,8 +373,6 @@ def test_every_howto_snippet_runs_and_selects_what_it_says(built, tmp_path):
     (on this config's runs: results/ci, h/dx 6 for 512/15), an experiment of one's own (its dry
     run, from another working directory) and the reproduction check (in a git repository of the
     committed tables, with one number changed) and the seconds per study of the Results."""
-    import warnings
-
     workdir, _, _ = built
     blocks = howto_blocks()
     assert [lang for lang, _ in blocks] == ["sh", "python", "python", "yaml", "sh", "sh", "python"]

@@ -80,7 +80,8 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, name: str, rtol: float) -> lis
             same = np.isclose(x, y, rtol=rtol, atol=rtol * scale) | (np.isnan(x) & np.isnan(y))
             if not same.all():
                 i = int(np.argmax(~same))
-                worst = float(np.nanmax(np.abs(x - y) / np.maximum(np.abs(x), 1e-300)))
+                with np.errstate(invalid="ignore"):  # inf - inf: a NaN, which nanmax leaves out
+                    worst = float(np.nanmax(np.abs(x - y) / np.maximum(np.abs(x), 1e-300)))
                 problems.append(f"{name}.{column}: {int((~same).sum())} values differ (max rel {worst:.2e}; "
                                 f"e.g. {a.index[i]}: {x[i]!r} -> {y[i]!r})")
         elif not (a.fillna("").astype(str).to_numpy() == b.fillna("").astype(str).to_numpy()).all():
