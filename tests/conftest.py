@@ -42,6 +42,18 @@ def fake_result(scheme="eulerian", extension="ASM", h=1 / 20, hdx=2.0, n_t=3, n_
 PLUGINS = {"TAKC2": "examples/takeda_clamp2.py", "MIXED": "mixed_wall"}
 
 
+def at_threads(threads: int, f, *args):
+    """f(*args) on `threads` numba threads (the count set back after)."""
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        return f(*args)
+    finally:
+        numba.set_num_threads(before)
+
+
 def every_extension() -> list:
     """The built-in extensions and the test plug-ins (PLUGINS, loaded here): what a test that holds
     for every wall condition of the affine form is parametrized over."""

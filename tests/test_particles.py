@@ -14,7 +14,7 @@ from sphcore import ParameterError, RunParams, extensions, kernels, scenes
 from sphcore.progress import Progress
 from sphcore.schemes import eulerian
 from sphcore.schemes import particles as lg
-from conftest import every_extension  # tests/ is on sys.path (pytest imports conftest.py from there)
+from conftest import at_threads, every_extension  # tests/ is on sys.path (pytest imports conftest.py from there)
 
 EXTENSIONS = every_extension()  # the built-ins and the test plug-ins (conftest.PLUGINS)
 PHYS = dict(gradp=-3.0, mu=1.3)
@@ -276,16 +276,6 @@ def test_the_regulariser_weakens_the_wall_friction():
 
 
 # -- the parallel reductions: chunks fixed by the particle count --------------------------
-def at_threads(threads, f, *args):
-    """f(*args) on `threads` numba threads (the count set back after)."""
-    before = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        return f(*args)
-    finally:
-        numba.set_num_threads(before)
-
-
 @pytest.mark.parametrize("n", [1, 511, 512, 5000, 10007, 200_001])
 def test_chunks_tile_the_particles_in_order(n):
     from sphcore.schemes import particle_loops as lk

@@ -17,7 +17,7 @@ from sphcore import ParameterError, RunParams, extensions, kernels, scenes
 from sphcore import io as runio
 from sphcore.progress import Progress
 from sphcore.schemes import packing, particles, wcsph
-from conftest import every_extension  # tests/ is on sys.path (pytest imports conftest.py from there)
+from conftest import at_threads, every_extension  # tests/ is on sys.path (pytest imports conftest.py from there)
 
 PHYS = dict(gradp=-3.0, mu=1.3)
 EXTENSIONS = every_extension()  # the built-ins and the test plug-ins (conftest.PLUGINS)
@@ -425,15 +425,6 @@ def test_a_scene_without_velocity_scale_is_refused():
 
 
 # -- the parallel reductions (`particle_loops.chunk_count`) -------------------------------
-def at_threads(threads, f, *args):
-    before = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        return f(*args)
-    finally:
-        numba.set_num_threads(before)
-
-
 def test_the_kick_adds_the_rates_and_sums_the_wall_forces_the_same_on_any_thread_count():
     """(u, v, rho) += dt/2 rates exactly as numpy adds them; the impulses gain dt/2 times the body
     force and the wall forces' sums (math.fsum's to rounding), bit for bit the same at 1 and 2 threads."""
