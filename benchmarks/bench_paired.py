@@ -15,9 +15,10 @@ and each side's median ms per step, with the 1-minute load average before and af
 
 A step is what `sphcore.run`'s leap-frog repeats: save, kick, drift, evaluate, kick, the
 bound check, the closing evaluation and the layers' measurement (`integrators.particle_steps`),
-at h = 1/60, h/dx = 2, L1 = 1, U0M: the case of `benchmarks.bench_pysph` (wcsph with its
-regulariser 0.01 h^2, the particles model without), as one pair of processes per model and per
-thread count of `--threads` (1 by default; both sides on that many).
+at h = 1/60, h/dx = 2, L1 = 1, U0M, the size of `benchmarks.bench_pysph`'s case (wcsph with its
+regulariser 0.01 h^2; the particles model without one, as `benchmarks.bench_particles`' first
+case), as one pair of processes per model and per thread count of `--threads` (1 by default;
+both sides on that many).
 """
 from __future__ import annotations
 

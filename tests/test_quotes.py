@@ -289,3 +289,24 @@ def test_a_benchmark_number_edited_by_hand_fails():
     wrong = f"{float(printed) * 1.7:.{len(printed.partition('e')[0].partition('.')[2])}f}"
     assert not _rounds_to(wrong, values), (printed, wrong)
     assert _rounds_to("2.0", [2.04]) and not _rounds_to("2.0", [2.06]) and _rounds_to("3.1e6", [3110400])
+
+
+def test_a_benchmark_report_is_replaced_whole_or_not_at_all(tmp_path, monkeypatch):
+    """write_report renames a finished temporary file over the report: a failure before the rename
+    leaves the last report as it was and no temporary file beside it."""
+    import os
+    import sys
+
+    sys.path.insert(0, str(ROOT))  # the benchmarks package, beside sphcore
+    from benchmarks import write_report
+
+    report = tmp_path / "reports" / "bench_x.md"
+    assert write_report(report, "# first\n") == "# first\n" and report.read_text() == "# first\n"
+
+    def fail(*args):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", fail)
+    with pytest.raises(OSError, match="disk full"):
+        write_report(report, "# second\n")
+    assert report.read_text() == "# first\n" and sorted(p.name for p in report.parent.iterdir()) == ["bench_x.md"]
