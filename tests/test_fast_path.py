@@ -263,3 +263,27 @@ def test_the_step_clock_times_the_parts_of_the_step_without_changing_it(model):
     t = clock.seconds
     assert t["evaluate"] >= t["rebuild"] + t["tabulate"] > 0
     assert seconds >= t["kick"] + t["drift"] + t["evaluate"]
+
+
+@pytest.mark.parametrize("model, lanes", [("particles", 1), ("wcsph", lk.LANES)])
+def test_the_blocks_lay_out_each_column_once_per_part_and_find_every_particle_s_entries(model, lanes):
+    """make_blocks: part o of block c holds column c + o (periodic) in order, then `lanes` entries of
+    padding with padded spans; the parts follow one another block by block; a particle's entry in
+    part o of block col - o is its place in its column."""
+    fast, _, _, _ = models(model, "U0M", h=1 / 20, L1=0.7, jitter=0.3)
+    grid, nb = fast.lat.grid, fast.neighbours
+    b = lk.make_blocks(nb.fstart, grid, lanes)
+    nc1, K1 = grid.nc1, grid.K1
+    size = [int(b.colstart[c + 1] - b.colstart[c]) for c in range(nc1)]
+    pad = lanes if lanes > 1 else 0
+    m = 0
+    for c in range(nc1):
+        for o in range(K1 + 1):
+            assert b.part[c, o] == m
+            m += size[(c + o) % nc1] + pad
+        assert b.end[c] == m
+    for a in range(int(b.colstart[-1])):
+        col = int(np.searchsorted(b.colstart, a, side="right")) - 1
+        for o in range(K1 + 1):
+            assert b.home[a, o] == b.part[(col - o) % nc1, o] + a - b.colstart[col]
+    assert int(b.colstart[-1]) == fast.lat.n_particles and nc1 > K1 + 1

@@ -247,20 +247,34 @@ def trimmed(first, end, shift, xa, ya, sx1, sx2, reach):
 
 
 # -- the Verlet list -------------------------------------------------------------
-def make_blocks(fstart: np.ndarray, grid: Grid, lanes: int = 1) -> Blocks:
+@numba.njit(cache=True)
+def make_blocks(fstart, grid, lanes):
     """The blocks of the half table over the fluid sorted by cell (start: its cell index); with
-    spans padded to `lanes` slots, each part ends in `lanes` entries of padding (module doc)."""
-    nc1, K1 = grid.nc1, grid.K1
-    colstart = fstart[np.arange(nc1 + 1) * grid.nc2]
-    size = np.diff(colstart)
-    o = np.arange(K1 + 1)
+    spans padded to `lanes` slots (lanes > 1), each part ends in `lanes` entries of padding
+    (module doc). Part o of block c holds column c + o; parts are laid out block by block."""
+    nc1, nc2, K1 = grid.nc1, grid.nc2, grid.K1
     pad = lanes if lanes > 1 else 0
-    lengths = size[(np.arange(nc1)[:, None] + o) % nc1] + pad  # part o of block c: column c + o
-    ends = np.cumsum(lengths.ravel()).reshape(nc1, K1 + 1)
-    part = ends - lengths
-    col = np.repeat(np.arange(nc1), size)
-    home = part[(col[:, None] - o) % nc1, o] + (np.arange(col.size) - colstart[col])[:, None]
-    return Blocks(colstart, part, ends[:, -1].copy(), home)
+    colstart = np.empty(nc1 + 1, np.int64)
+    for c in range(nc1 + 1):
+        colstart[c] = fstart[c * nc2]
+    part = np.empty((nc1, K1 + 1), np.int64)
+    end = np.empty(nc1, np.int64)
+    m = 0
+    for c in range(nc1):
+        for o in range(K1 + 1):
+            col = (c + o) % nc1
+            part[c, o] = m
+            m += colstart[col + 1] - colstart[col] + pad
+        end[c] = m
+    home = np.empty((colstart[nc1], K1 + 1), np.int64)
+    base = np.empty(K1 + 1, np.int64)  # a particle's entry in part o of block col - o, less a
+    for col in range(nc1):
+        for o in range(K1 + 1):
+            base[o] = part[(col - o) % nc1, o] - colstart[col]
+        for a in range(colstart[col], colstart[col + 1]):
+            for o in range(K1 + 1):
+                home[a, o] = base[o] + a
+    return Blocks(colstart, part, end, home)
 
 
 @numba.njit(cache=True)
