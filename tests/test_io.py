@@ -70,6 +70,8 @@ def test_u_std_only_for_2d(make_result):
 
 
 def test_provenance_fields():
+    import numba  # noqa: F401  the threads are recorded when numba is loaded, as in every run
+
     prov = io.provenance()
     for key in ("sphcore_version", "git_commit", "git_dirty", "numpy_version", "numba_version",
                 "xarray_version", "netcdf4_version", "scipy_version", "host_cores", "threads",
