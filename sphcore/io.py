@@ -915,10 +915,10 @@ def _write_record(folder: pathlib.Path, reader: str, files: dict) -> None:
     write_cache(folder / RECORD, text.encode())
 
 
-def write_cache(path: pathlib.Path, data: bytes) -> None:
+def write_atomic(path: pathlib.Path, data: bytes) -> None:
     """Write `data` to `path` atomically (a temporary file beside it with the usual permissions,
-    renamed over it), its folder made if need be; a folder that takes no file keeps none: a cache
-    (the verification record, the pipeline's plan and look record) loses nothing but time."""
+    renamed over it), its folder made if need be: a failure leaves the last file whole and no
+    temporary file beside it, and is raised."""
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -929,11 +929,19 @@ def write_cache(path: pathlib.Path, data: bytes) -> None:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
-    except BaseException as exc:  # the temporary file goes on any error or signal
+    except BaseException:  # the temporary file goes on any error or signal
         if tmp is not None:
             pathlib.Path(tmp).unlink(missing_ok=True)
-        if not isinstance(exc, OSError):
-            raise
+        raise
+
+
+def write_cache(path: pathlib.Path, data: bytes) -> None:
+    """`write_atomic`, where a folder that takes no file keeps none: a cache (the verification
+    record, the pipeline's plan and look record) loses nothing but time."""
+    try:
+        write_atomic(path, data)
+    except OSError:
+        pass
 
 
 def _netcdf_variables(nc) -> dict:
